@@ -1,0 +1,199 @@
+"""Disturbances of the simulated robot: pushes, wind and parameter randomization.
+
+All of them act on the simulated robot only; ``nominal_model()`` keeps the spec-sheet
+values, so a controller sees the mismatch a real robot would give it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+DIRECTIONS = ("horizontal", "vertical", "any", "x", "y", "z")
+
+
+def _range(value: float | tuple[float, float] | list[float], what: str) -> tuple[float, float]:
+    if isinstance(value, int | float):
+        return float(value), float(value)
+    lo, hi = (float(v) for v in value)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise ValueError(f"{what} must be a number or [min, max] with min <= max, got {value!r}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Pushes:
+    """Random pushes: a force (and torque) on ``body`` for ``duration`` s, repeated.
+
+    The first push starts after ``start`` s, the gaps between push starts are drawn from
+    ``interval`` [s]; magnitudes from ``force`` [N] and ``torque`` [N m]; the direction
+    from ``direction`` (``horizontal``: random in the world x-y plane, ``any``: random
+    in 3D, or an axis ``x``/``y``/``z`` with random sign).
+    """
+
+    body: str
+    force: float | tuple[float, float] = 0.0
+    torque: float | tuple[float, float] = 0.0
+    duration: float = 0.1
+    interval: float | tuple[float, float] = (1.0, 3.0)
+    start: float = 0.5
+    direction: str = "horizontal"
+
+    def __post_init__(self) -> None:
+        for name in ("force", "torque", "interval"):
+            lo, _ = _range(getattr(self, name), f"pushes {name}")
+            if lo < 0:
+                raise ValueError(f"pushes {name} must be >= 0")
+        if _range(self.interval, "pushes interval")[0] <= 0:
+            raise ValueError("pushes interval must be > 0 s")
+        if not (self.duration > 0 and math.isfinite(self.duration)):
+            raise ValueError(f"pushes duration must be > 0 s, got {self.duration!r}")
+        if not (self.start >= 0 and math.isfinite(self.start)):
+            raise ValueError(f"pushes start must be >= 0 s, got {self.start!r}")
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"pushes direction {self.direction!r} is unknown; use {DIRECTIONS}")
+
+    def schedule(
+        self, rng: np.random.Generator, horizon: float
+    ) -> list[tuple[float, float, np.ndarray]]:
+        """(start s, end s, world wrench [fx fy fz tx ty tz]) of every push before ``horizon``."""
+        out = []
+        t = self.start
+        flo, fhi = _range(self.force, "force")
+        tlo, thi = _range(self.torque, "torque")
+        ilo, ihi = _range(self.interval, "interval")
+        while t < horizon:
+            wrench = np.zeros(6)
+            wrench[:3] = rng.uniform(flo, fhi) * self._direction(rng)
+            wrench[3:] = rng.uniform(tlo, thi) * self._direction(rng)
+            out.append((t, t + self.duration, wrench))
+            t += rng.uniform(ilo, ihi)
+        return out
+
+    def _direction(self, rng: np.random.Generator) -> np.ndarray:
+        if self.direction in ("x", "y", "z"):
+            v = np.zeros(3)
+            v["xyz".index(self.direction)] = rng.choice((-1.0, 1.0))
+            return v
+        if self.direction == "vertical":
+            return np.array([0.0, 0.0, rng.choice((-1.0, 1.0))])
+        v = rng.standard_normal(3)
+        if self.direction == "horizontal":
+            v[2] = 0.0
+        return v / np.linalg.norm(v)
+
+
+@dataclass(frozen=True)
+class Wind:
+    """A force on ``body``: a constant ``mean`` [N] plus gusts.
+
+    Gusts are an Ornstein-Uhlenbeck process per axis with stationary standard deviation
+    ``gust_std`` [N] and correlation time ``gust_time`` [s], updated at the control rate.
+    """
+
+    body: str
+    mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_std: float = 0.0
+    gust_time: float = 1.0
+
+    def __post_init__(self) -> None:
+        if len(self.mean) != 3 or not all(math.isfinite(v) for v in self.mean):
+            raise ValueError(f"wind mean must be 3 finite numbers [N], got {self.mean!r}")
+        if not (self.gust_std >= 0 and math.isfinite(self.gust_std)):
+            raise ValueError(f"wind gust_std must be >= 0 N, got {self.gust_std!r}")
+        if not self.gust_time > 0:
+            raise ValueError(f"wind gust_time must be > 0 s, got {self.gust_time!r}")
+
+
+class WindState:
+    """Runs the gust processes of a profile, writing forces into the kernel's base wrench."""
+
+    def __init__(self, winds: tuple[Wind, ...], body_ids: list[int], dt: float) -> None:
+        self._winds = winds
+        self._ids = body_ids
+        self._decay = np.array([math.exp(-dt / w.gust_time) for w in winds])
+        self._kick = np.array(
+            [w.gust_std * math.sqrt(1 - d * d) for w, d in zip(winds, self._decay, strict=True)]
+        )
+        self._mean = np.array([w.mean for w in winds]).reshape(-1, 3)
+        self._gust = np.zeros((len(winds), 3))
+
+    def reset(self, rng: np.random.Generator, base_wrench: np.ndarray) -> None:
+        stds = np.array([w.gust_std for w in self._winds])
+        self._gust = stds[:, None] * rng.standard_normal((len(self._winds), 3))
+        self._write(base_wrench)
+
+    def step(self, rng: np.random.Generator, base_wrench: np.ndarray) -> None:
+        noise = rng.standard_normal((len(self._winds), 3))
+        self._gust = self._decay[:, None] * self._gust + self._kick[:, None] * noise
+        self._write(base_wrench)
+
+    def _write(self, base_wrench: np.ndarray) -> None:
+        for i, body in enumerate(self._ids):
+            base_wrench[body, :3] = self._mean[i] + self._gust[i]
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Per-episode scale factors on the simulated robot's parameters, drawn uniformly.
+
+    ``mass`` and ``inertia`` scale every body's mass and rotational inertia (or only
+    those of ``bodies``), ``friction`` scales every geom's friction coefficients.
+    """
+
+    mass: tuple[float, float] = (1.0, 1.0)
+    inertia: tuple[float, float] = (1.0, 1.0)
+    friction: tuple[float, float] = (1.0, 1.0)
+    bodies: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "inertia", "friction"):
+            lo, _ = _range(getattr(self, name), f"randomize {name}")
+            if lo <= 0:
+                raise ValueError(f"randomize {name} scale factors must be > 0")
+
+    @property
+    def active(self) -> bool:
+        return any(tuple(getattr(self, n)) != (1.0, 1.0) for n in ("mass", "inertia", "friction"))
+
+
+class ParameterRandomizer:
+    """Keeps the nominal parameters of a model and applies a Randomization per episode."""
+
+    def __init__(self, model: mujoco.MjModel, spec: Randomization) -> None:
+        self._model = model
+        self._spec = spec
+        self._mass = model.body_mass.copy()
+        self._inertia = model.body_inertia.copy()
+        self._friction = model.geom_friction.copy()
+        if spec.bodies is None:
+            self._bodies = np.arange(1, model.nbody)
+        else:
+            ids = []
+            for name in spec.bodies:
+                i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+                if i < 0:
+                    raise ValueError(f"randomize bodies: no body named {name!r} in the model")
+                ids.append(i)
+            self._bodies = np.array(ids, dtype=int)
+
+    def apply(self, rng: np.random.Generator) -> dict[str, float]:
+        """Draws scale factors, writes them into the model and returns them."""
+        m, s = self._model, self._spec
+        m.body_mass[:] = self._mass
+        m.body_inertia[:] = self._inertia
+        m.geom_friction[:] = self._friction
+        if not s.active:
+            return {}
+        scales = {
+            name: float(rng.uniform(*_range(getattr(s, name), name)))
+            for name in ("mass", "inertia", "friction")
+        }
+        m.body_mass[self._bodies] *= scales["mass"]
+        m.body_inertia[self._bodies] *= scales["inertia"]
+        m.geom_friction[:] *= scales["friction"]
+        mujoco.mj_setConst(m, mujoco.MjData(m))
+        return scales

@@ -1,0 +1,425 @@
+"""The MuJoCo robot env that every nocgym env subclasses.
+
+One ``step(action)`` is, in order (DESIGN.md, "The env step"):
+
+1. validate the action (wrong shape or NaN/inf raise; out of bounds is clipped and
+   flagged in ``info["action_clipped"]``);
+2. setpoint delay line;            \\
+3. embedded low-level controller;   |  at physics rate, ``decimation`` times, in the
+4. actuator model and saturation;   |  compiled loop of ``_hardware.cpp``
+5. ``mj_step``;                     |
+6. sensor models;                   |
+7. measurement delay line;         /
+8. the task reads the delayed measurements into the observation, reward terms and
+   termination (it never steps physics).
+
+A subclass supplies the model, the task hooks (``_reset_task``, ``_observation``,
+``_reward_terms``, ``_terminated``, ``_true_state``), ``obs_layout`` and
+``nominal_model()``; the hardware comes from a profile (see ``nocgym.sim.profile``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from nocgym.sim import _hardware
+from nocgym.sim.disturbances import ParameterRandomizer, WindState
+from nocgym.sim.layout import ObsLayout
+from nocgym.sim.profile import HardwareProfile, Presets, load_presets
+
+ACTION_MODES = ("torque", "position", "pd_ff")
+
+
+@functools.cache
+def mj_step_address() -> int:
+    """Address of ``mj_step`` in the MuJoCo library the bindings loaded."""
+    folder = Path(mujoco.__file__).parent
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        found = sorted(folder.glob(pattern))
+        if found:
+            lib = ctypes.CDLL(str(found[0]))
+            return ctypes.cast(lib.mj_step, ctypes.c_void_p).value
+    raise RuntimeError(f"no MuJoCo shared library found next to {mujoco.__file__}")
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """One actuated input: the MuJoCo actuator, its joint and its embedded low-level PD.
+
+    ``kp``/``kd`` are the gains of the joint PD that position modes run at physics rate,
+    reading the sensors named ``position_sensor``/``velocity_sensor`` (as the robot's
+    joint controller reads its encoders). ``square_output`` maps the actuator output y
+    to ``output_gain * y |y|`` (rotor speed to thrust).
+    """
+
+    actuator: str
+    joint: str | None = None
+    kp: float = 0.0
+    kd: float = 0.0
+    position_sensor: str | None = None
+    velocity_sensor: str | None = None
+    square_output: bool = False
+    output_gain: float = 1.0
+
+
+class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Base of every nocgym env: MuJoCo at physics rate behind a hardware profile."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    robot: ClassVar[str]  # presets file: nocgym/envs/profiles/<robot>.toml
+    episode_seconds: ClassVar[float] = 10.0  # how far ahead pushes are scheduled
+    obs_layout: ObsLayout
+
+    def __init__(
+        self,
+        xml: str,
+        *,
+        physics_dt: float,
+        control_dt: float,
+        actuation: Sequence[Actuation],
+        action_mode: str,
+        action_low: np.ndarray,
+        action_high: np.ndarray,
+        profile: str | dict[str, Any] | HardwareProfile,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int = -1,
+    ) -> None:
+        if not (physics_dt > 0 and control_dt > 0):
+            raise ValueError("physics_dt and control_dt must be > 0 s")
+        decimation = round(control_dt / physics_dt)
+        if decimation < 1 or abs(decimation * physics_dt - control_dt) > 1e-9 * control_dt + 1e-12:
+            raise ValueError(
+                f"control_dt {control_dt} s must be a whole multiple of physics_dt {physics_dt} s"
+            )
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action_mode {action_mode!r}; use one of {ACTION_MODES}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array'")
+        self.physics_dt = physics_dt
+        self.decimation = decimation
+        self.action_mode = action_mode
+        self.render_mode = render_mode
+        self.width, self.height, self.camera = width, height, camera
+
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.model.opt.timestep = physics_dt
+        self.data = mujoco.MjData(self.model)
+        self._bad_acceleration = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._steps = 0
+        self.presets: Presets = load_presets(self.robot)
+        self.profile = self.presets.resolve(profile)
+        self._actuation = tuple(actuation)
+
+        self._channels, sensor_params = self._sensor_channels()
+        actuator_params = self._actuator_params()
+        self.action_space = gym.spaces.Box(
+            np.asarray(action_low, dtype=np.float64),
+            np.asarray(action_high, dtype=np.float64),
+            dtype=np.float64,
+        )
+        self.observation_space = gym.spaces.Box(
+            -np.inf, np.inf, shape=(self.obs_layout.size,), dtype=np.float64
+        )
+
+        na = len(self._actuation)
+        self.measurement = np.zeros(len(sensor_params))
+        self.applied = np.zeros((decimation, na))
+        self.saturated = np.zeros(na, dtype=np.int64)
+        self._base_wrench = np.zeros((self.model.nbody, 6))
+        setpoint_max = self.profile.setpoint_delay.step_range(physics_dt, "setpoint delay")[1]
+        d = self.data
+        self._loop = _hardware.HardwareLoop(
+            mj_step_address(),
+            self.model._address,
+            d._address,
+            decimation,
+            d.ctrl,
+            d.qpos,
+            d.qvel,
+            d.sensordata,
+            d.xfrc_applied,
+            actuator_params,
+            sensor_params,
+            setpoint_max,
+            self._base_wrench,
+            self.measurement,
+            self.applied,
+            self.saturated,
+        )
+        self._action_shape = self.action_space.shape
+        self._loop.set_action_map(
+            self._action_map(), self.action_space.low.tolist(), self.action_space.high.tolist()
+        )
+        self._wind_on = bool(self.profile.wind)
+        self._randomizer = ParameterRandomizer(self.model, self.profile.randomize)
+        self._wind = WindState(
+            self.profile.wind, [self._body_id(w.body) for w in self.profile.wind], control_dt
+        )
+        self._push_bodies = [self._body_id(p.body) for p in self.profile.pushes]
+        self.randomized: dict[str, float] = {}
+        self._renderer: mujoco.Renderer | None = None
+
+    # -- timing -------------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Control period [s]: the time one ``step`` advances."""
+        return self.physics_dt * self.decimation
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self._steps * self.physics_dt
+
+    # -- the loop -----------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        rng = self.np_random
+        mujoco.mj_resetData(self.model, self.data)
+        self.randomized = self._randomizer.apply(rng)
+        self._reset_task(rng, options or {})
+        mujoco.mj_forward(self.model, self.data)
+
+        prof, dt = self.profile, self.physics_dt
+        act_delays = [
+            prof.actuator(a.actuator).delay.draw(rng, dt, "actuator delay") for a in self._actuation
+        ]
+        sensor_delays = [
+            ch.model.delay.draw(rng, dt, f"sensor {ch.sensor!r} delay")
+            if ch.component == 0
+            else None
+            for ch in self._channels
+        ]
+        for i, _ch in enumerate(self._channels):  # components of one sensor share a delay
+            if sensor_delays[i] is None:
+                sensor_delays[i] = sensor_delays[i - 1]
+        bias = [ch.model.bias_init_std * rng.standard_normal() for ch in self._channels]
+        self._base_wrench[:] = 0.0
+        self._wind.reset(rng, self._base_wrench)
+        self._loop.reset(
+            int(rng.integers(0, 2**63)),
+            prof.setpoint_delay.draw(rng, dt, "setpoint delay"),
+            act_delays,
+            sensor_delays,
+            bias,
+        )
+        self.pushes = []
+        for body, pushes in zip(self._push_bodies, prof.pushes, strict=True):
+            for start, end, wrench in pushes.schedule(rng, self.episode_seconds):
+                self._loop.add_wrench_event(round(start / dt), round(end / dt), body, list(wrench))
+                self.pushes.append((start, end, pushes.body, wrench))
+        self.saturated[:] = 0
+        self.applied[:] = 0.0
+        self._steps = 0
+        return self._observation(), {
+            "true_state": self._true_state(),
+            "randomized": dict(self.randomized),
+        }
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self._action_shape:
+            raise ValueError(
+                f"action has shape {a.shape}, but {type(self).__name__} in action_mode "
+                f"{self.action_mode!r} expects shape {self._action_shape}"
+            )
+        self._before_physics()
+        if self._wind_on:
+            self._wind.step(self.np_random, self._base_wrench)
+        # Validation, clipping and the physics-rate loop run in one compiled call.
+        action = np.empty(self._action_shape)
+        clipped, saturated = self._loop.step(a, action)
+        self._steps += self.decimation
+        obs = self._observation()
+        info = self._reward_terms(action)
+        reward = float(sum(info.values()))
+        info["time"] = self._steps * self.physics_dt
+        info["action_clipped"] = clipped
+        info["saturated_steps"] = saturated
+        info["true_state"] = self._true_state()
+        terminated = self._terminated()
+        if self._bad_acceleration.number > 0:  # MuJoCo reset the state after a blow-up
+            info["diverged"] = True
+            terminated = True
+        return obs, reward, terminated, False, info
+
+    def _action_map(self) -> list[int]:
+        """Where each action element goes in the (target, velocity target, feedforward) rows."""
+        n = len(self._actuation)
+        if self.action_mode == "torque":
+            return [3 * i + 2 for i in range(n)]
+        if self.action_mode == "position":
+            return [3 * i for i in range(n)]
+        return [3 * i for i in range(n)] + [3 * i + 2 for i in range(n)]
+
+    # -- hooks for the task -------------------------------------------------------------
+    def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
+        """Sets the initial state in ``self.data`` and draws the task (goals, schedules)."""
+
+    def _before_physics(self) -> None:
+        """Per control step task update before physics runs (e.g. moving targets)."""
+
+    def _observation(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        """Signed reward terms named ``reward_*``; the reward is their sum, ``info`` has each.
+
+        Returns a new dict every call: it becomes the step's ``info``.
+        """
+        raise NotImplementedError
+
+    def _terminated(self) -> bool:
+        return False
+
+    def _true_state(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def nominal_model(self) -> Any:
+        """The spec sheet a control engineer has: nominal parameters, never randomized ones."""
+        raise NotImplementedError
+
+    # -- measurements -------------------------------------------------------------------
+    def observe_channels(self, obs: np.ndarray, blocks: dict[str, Sequence[str]]) -> None:
+        """Has the loop copy sensor channels straight into ``obs`` after every step.
+
+        ``blocks`` maps observation block names to the channels that fill them in order,
+        e.g. ``{"gyro": ["gyro[0]", "gyro[1]", "gyro[2]"]}``.
+        """
+        channels, slots = [], []
+        for block, names in blocks.items():
+            b = self.obs_layout[block]
+            if len(names) != b.size:
+                raise ValueError(
+                    f"block {block!r} has {b.size} values, {len(names)} channels given"
+                )
+            channels += [self.channel(n) for n in names]
+            slots += list(range(b.start, b.start + b.size))
+        self._loop.set_observation_map(obs, channels, slots)
+
+    def channel(self, name: str) -> int:
+        """Index of a sensor channel (``name`` or ``name[i]``) in ``self.measurement``."""
+        for i, ch in enumerate(self._channels):
+            if ch.name == name:
+                return i
+        raise KeyError(
+            f"no sensor channel {name!r}; channels are {[c.name for c in self._channels]}"
+        )
+
+    @property
+    def dropped_samples(self) -> dict[str, int]:
+        """Samples lost to dropouts since reset, per channel."""
+        return {ch.name: n for ch, n in zip(self._channels, self._loop.dropped, strict=True)}
+
+    # -- rendering ----------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._renderer.update_scene(self.data, camera=self.camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- construction helpers -----------------------------------------------------------
+    def _id(self, kind: mujoco.mjtObj, name: str, what: str) -> int:
+        i = mujoco.mj_name2id(self.model, kind, name)
+        if i < 0:
+            raise ValueError(f"no {what} named {name!r} in the {type(self).__name__} model")
+        return i
+
+    def _body_id(self, name: str) -> int:
+        return self._id(mujoco.mjtObj.mjOBJ_BODY, name, "body")
+
+    def _sensor_channels(self) -> tuple[list[_Channel], list[_hardware.SensorParams]]:
+        m, dt = self.model, self.physics_dt
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, s) for s in range(m.nsensor)]
+        unknown = sorted(set(self.profile.sensors) - set(names))
+        if unknown:
+            raise ValueError(
+                f"profile {self.profile.name!r} configures unknown sensor(s) "
+                f"{unknown}; the model has {names}"
+            )
+        channels: list[_Channel] = []
+        params = []
+        first: dict[str, int] = {}
+        for s, name in enumerate(names):
+            model = self.profile.sensor(name)
+            dim = int(m.sensor_dim[s])
+            first[name] = len(channels)
+            for j in range(dim):
+                fd_of = -1
+                if model.finite_difference is not None:
+                    src = model.finite_difference
+                    if src not in first or src == name:
+                        raise ValueError(
+                            f"sensor {name!r}: finite_difference source {src!r} must be a sensor "
+                            f"defined before it in the model"
+                        )
+                    src_dim = int(m.sensor_dim[names.index(src)])
+                    if src_dim != dim:
+                        raise ValueError(
+                            f"sensor {name!r} ({dim} values) cannot be the finite "
+                            f"difference of {src!r} ({src_dim} values)"
+                        )
+                    fd_of = first[src] + j
+                label = name if dim == 1 else f"{name}[{j}]"
+                channels.append(_Channel(label, name, j, model))
+                params.append(model.to_kernel(dt, int(m.sensor_adr[s]) + j, fd_of))
+        return channels, params
+
+    def _actuator_params(self) -> list[_hardware.ActuatorParams]:
+        known = {a.actuator for a in self._actuation}
+        unknown = sorted(set(self.profile.actuator_overrides) - known)
+        if unknown:
+            raise ValueError(
+                f"profile {self.profile.name!r} configures unknown actuator(s) "
+                f"{unknown}; the robot has {sorted(known)}"
+            )
+        out = []
+        position_mode = self.action_mode in ("position", "pd_ff")
+        for a in self._actuation:
+            p = self.profile.actuator(a.actuator).to_kernel(self.physics_dt)
+            p.ctrl_index = self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, a.actuator, "actuator")
+            if a.joint is not None:
+                j = self._id(mujoco.mjtObj.mjOBJ_JOINT, a.joint, "joint")
+                p.qpos_index = int(self.model.jnt_qposadr[j])
+                p.qvel_index = int(self.model.jnt_dofadr[j])
+            if position_mode:
+                if a.position_sensor is None or a.velocity_sensor is None:
+                    raise ValueError(
+                        f"actuator {a.actuator!r} has no sensors for the "
+                        f"{self.action_mode!r} mode's joint PD"
+                    )
+                p.kp, p.kd = a.kp, a.kd
+                p.pos_channel = self.channel(a.position_sensor)
+                p.vel_channel = self.channel(a.velocity_sensor)
+            p.square_output = a.square_output
+            p.output_gain = a.output_gain
+            out.append(p)
+        return out
+
+
+@dataclass(frozen=True)
+class _Channel:
+    name: str
+    sensor: str
+    component: int
+    model: Any
