@@ -1,11 +1,14 @@
 // The physics-rate part of every nocgym env step, in compiled code.
 //
 // One call of HardwareLoop::step runs `decimation` physics steps of
-//   setpoint delay -> low-level PD -> actuator model -> external wrenches -> mj_step
+//   setpoint delay -> low-level PD -> actuator model -> external wrenches
+//   -> mj_step2 (integrate) -> mj_step1 (kinematics and sensors of the new state)
 //   -> sensor models -> measurement delay
-// without returning to Python. MuJoCo is reached through the address of mj_step and
-// numpy views of mjData's arrays handed over from Python, so this module needs no
-// MuJoCo headers and works with the mujoco wheel that is installed.
+// without returning to Python. Splitting mj_step this way computes the same trajectory
+// while the sensors read the state at the end of each physics step, not its start.
+// MuJoCo is reached through the addresses of mj_step1/mj_step2 and numpy views of
+// mjData's arrays handed over from Python, so this module needs no MuJoCo headers and
+// works with the mujoco wheel that is installed.
 //
 // Parameters arrive already converted to per-physics-step form (discretized matrices,
 // per-sample standard deviations, delays in steps); nocgym/sim/hardware.py does that
@@ -347,11 +350,11 @@ T* writable(py::array_t<T, py::array::c_style>& a, const char* name, py::ssize_t
 
 }  // namespace
 
-using MjStepFn = void (*)(const void*, void*);
+using MjStageFn = void (*)(const void*, void*);
 
 class HardwareLoop {
  public:
-  HardwareLoop(uintptr_t mj_step, uintptr_t model, uintptr_t data, int decimation,
+  HardwareLoop(uintptr_t mj_step1, uintptr_t mj_step2, uintptr_t model, uintptr_t data, int decimation,
                py::array_t<double, py::array::c_style> ctrl,
                py::array_t<double, py::array::c_style> qpos,
                py::array_t<double, py::array::c_style> qvel,
@@ -362,7 +365,8 @@ class HardwareLoop {
                py::array_t<double, py::array::c_style> measurement,
                py::array_t<double, py::array::c_style> applied,
                py::array_t<int64_t, py::array::c_style> saturated)
-      : step_fn_(reinterpret_cast<MjStepFn>(mj_step)),
+      : step1_(reinterpret_cast<MjStageFn>(mj_step1)),
+        step2_(reinterpret_cast<MjStageFn>(mj_step2)),
         model_(reinterpret_cast<const void*>(model)),
         data_(reinterpret_cast<void*>(data)),
         decimation_(decimation),
@@ -370,7 +374,7 @@ class HardwareLoop {
         sens_(std::move(sensors)),
         keep_{ctrl, qpos, qvel, sensordata, xfrc_applied, base_wrench, measurement, applied,
               saturated} {
-    if (!step_fn_ || !model_ || !data_) throw std::invalid_argument("null MuJoCo pointer");
+    if (!step1_ || !step2_ || !model_ || !data_) throw std::invalid_argument("null MuJoCo pointer");
     if (decimation_ < 1) throw std::invalid_argument("decimation must be >= 1");
     const auto na = static_cast<py::ssize_t>(act_.size());
     const auto ns = static_cast<py::ssize_t>(sens_.size());
@@ -520,7 +524,8 @@ class HardwareLoop {
       ctrl_[p.ctrl_index] = p.output_gain * (p.square_output ? y * std::abs(y) : y);
     }
     apply_wrenches();
-    step_fn_(model_, data_);
+    step2_(model_, data_);
+    step1_(model_, data_);
     ++step_count_;
     sens_.step(step_count_, sensordata_, rng_);
   }
@@ -538,7 +543,7 @@ class HardwareLoop {
     for (size_t i = 0; i < obs_slots_.size(); ++i) obs_[obs_slots_[i]] = meas_[obs_channels_[i]];
   }
 
-  MjStepFn step_fn_;
+  MjStageFn step1_, step2_;
   const void* model_;
   void* data_;
   int decimation_;
@@ -649,7 +654,7 @@ PYBIND11_MODULE(_hardware, m) {
       .def_readwrite("max_delay", &SensorParams::max_delay)
       .def_readwrite("dt", &SensorParams::dt);
   py::class_<HardwareLoop>(m, "HardwareLoop")
-      .def(py::init<uintptr_t, uintptr_t, uintptr_t, int, py::array_t<double, py::array::c_style>,
+      .def(py::init<uintptr_t, uintptr_t, uintptr_t, uintptr_t, int, py::array_t<double, py::array::c_style>,
                     py::array_t<double, py::array::c_style>, py::array_t<double, py::array::c_style>,
                     py::array_t<double, py::array::c_style>, py::array_t<double, py::array::c_style>,
                     std::vector<ActuatorParams>, std::vector<SensorParams>, int,

@@ -7,7 +7,7 @@ One ``step(action)`` is, in order (DESIGN.md, "The env step"):
 2. setpoint delay line;            \\
 3. embedded low-level controller;   |  at physics rate, ``decimation`` times, in the
 4. actuator model and saturation;   |  compiled loop of ``_hardware.cpp``
-5. ``mj_step``;                     |
+5. ``mj_step2``, ``mj_step1``;      |
 6. sensor models;                   |
 7. measurement delay line;         /
 8. the task reads the delayed measurements into the observation, reward terms and
@@ -40,14 +40,16 @@ ACTION_MODES = ("torque", "position", "pd_ff")
 
 
 @functools.cache
-def mj_step_address() -> int:
-    """Address of ``mj_step`` in the MuJoCo library the bindings loaded."""
+def mj_stage_addresses() -> tuple[int, int]:
+    """Addresses of ``mj_step1`` and ``mj_step2`` in the MuJoCo library the bindings loaded."""
     folder = Path(mujoco.__file__).parent
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         found = sorted(folder.glob(pattern))
         if found:
             lib = ctypes.CDLL(str(found[0]))
-            return ctypes.cast(lib.mj_step, ctypes.c_void_p).value
+            return tuple(
+                ctypes.cast(f, ctypes.c_void_p).value for f in (lib.mj_step1, lib.mj_step2)
+            )
     raise RuntimeError(f"no MuJoCo shared library found next to {mujoco.__file__}")
 
 
@@ -114,6 +116,10 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
 
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.model.opt.timestep = physics_dt
+        if self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+            raise ValueError(
+                "RK4 cannot be split into mj_step1/mj_step2; use Euler or implicitfast"
+            )
         self.data = mujoco.MjData(self.model)
         self._bad_acceleration = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self._steps = 0
@@ -140,7 +146,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         setpoint_max = self.profile.setpoint_delay.step_range(physics_dt, "setpoint delay")[1]
         d = self.data
         self._loop = _hardware.HardwareLoop(
-            mj_step_address(),
+            *mj_stage_addresses(),
             self.model._address,
             d._address,
             decimation,

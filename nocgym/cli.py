@@ -1,0 +1,107 @@
+"""The ``nocgym`` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+
+def demo(args: argparse.Namespace) -> int:
+    """Paper VI end to end: margins, the PD gains x3 experiment in the joint env, figures."""
+    from nocgym.analysis import JointLoop, margins, paper6_figures
+    from nocgym.analysis.gain_experiment import env_loop, loop_margins, plot_x3, run_experiment
+    from nocgym.envs.joint import JointEnv
+    from nocgym.io import write_json_atomic
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    print("nocgym/Joint-v0: 0.7 kg on a linear joint, PD kp=400 N/m, kd=20 N s/m at 1 kHz\n")
+    print("Gain margin of the PD loop under each hardware profile:")
+    print("  continuous: Paper VI's analysis; sampled: the loop exactly as the env closes it")
+    print(f"  {'profile':<10} {'actuator':<34} {'continuous':>10} {'sampled':>8} {'phase m.':>9}")
+    for profile in args.profiles:
+        env = JointEnv(profile=profile)
+        loop, act = env_loop(env), env.profile.actuator("force")
+        continuous = margins(
+            JointLoop(mass=loop.mass, wn=loop.wn, zeta=loop.zeta, delay=act.delay.min)
+        )
+        m = loop_margins(loop)
+        desc = (
+            "none"
+            if act.type == "ideal"
+            else (f"wn={act.wn:g} rad/s zeta={act.zeta:g} td={act.delay.min * 1e3:g} ms")
+        )
+        print(
+            f"  {profile:<10} {desc:<34} {continuous.gain_margin:>10.3f} "
+            f"{m.gain_margin:>8.3f} {m.phase_margin_deg:>5.1f} deg"
+        )
+        env.close()
+
+    print("\nSimulating the scaled PD in the env (error decays = stable):")
+    results = run_experiment(tuple(args.profiles), progress=not args.quiet)
+    print(
+        f"  {'profile':<10} {'predicted':>9} {'simulated':>9} {'0.9x':>9} {'1.1x':>9} "
+        f"{'gains x3':>9}"
+    )
+    word = {True: "settles", False: "unstable"}
+    for r in results:
+        print(
+            f"  {r.profile:<10} {r.predicted_margin:>9.3f} {r.simulated_margin:>9.3f} "
+            f"{word[r.below_settles]:>9} {word[r.above_settles]:>9} {word[r.x3_settles]:>9}"
+        )
+    print("  (ideal: no actuator model, so only the 1 kHz sampling limits the gains)")
+    figures = [*paper6_figures(out), Path(plot_x3(str(out / "pd_gains_x3.png")))]
+    write_json_atomic(out / "paper6.json", {"profiles": [asdict(r) for r in results]})
+    print("\nFigures: " + ", ".join(str(p) for p in figures))
+    print(f"Results: {out / 'paper6.json'}  ({time.perf_counter() - started:.1f} s)")
+    agree = all(r.agrees for r in results)
+    print(
+        "Analysis and simulation agree on every profile."
+        if agree
+        else "!! Analysis and simulation disagree; see the table above."
+    )
+    return 0 if agree else 1
+
+
+def margins_table(args: argparse.Namespace) -> int:
+    from nocgym.analysis.__main__ import main
+
+    return main(args.rest)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="nocgym",
+        description="Robots with realistic actuators, delays and sensors, where MPC meets RL.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser(
+        "demo",
+        help="Paper VI: gain margins and the PD gains x3 experiment",
+        description=demo.__doc__,
+    )
+    p.add_argument("--out", default="out/paper6", help="folder for figures and results")
+    p.add_argument(
+        "--profiles",
+        nargs="+",
+        default=["ideal", "nominal", "starleth"],
+        help="joint profiles to analyse and simulate",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=demo)
+    p = sub.add_parser(
+        "margins", help="margin table and Figs. 4.8-4.10 of Paper VI", add_help=False
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+    p.set_defaults(func=margins_table)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

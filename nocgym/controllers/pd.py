@@ -1,0 +1,29 @@
+"""PD position control: the reference policy of the one-DoF joint (Paper VI)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+
+class JointPD:
+    """``u = scale * (kp (target - x) + kd (0 - v))`` on the joint env's measurements.
+
+    Reads the ``position``, ``velocity`` and ``target`` blocks through the env's
+    ``obs_layout`` and returns a force command for ``action_mode="torque"``. ``scale``
+    multiplies both gains, as in Paper VI's "PD gains x3" experiment.
+    """
+
+    def __init__(self, env: gym.Env, kp: float = 400.0, kd: float = 20.0, scale: float = 1.0):
+        layout = env.unwrapped.obs_layout
+        if env.unwrapped.action_mode != "torque":
+            raise ValueError("JointPD commands forces: make the env with action_mode='torque'")
+        self._pos = layout["position"].start
+        self._vel = layout["velocity"].start
+        self._target = layout["target"].start
+        self.kp, self.kd = kp * scale, kd * scale
+        self._action = np.zeros(1)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        self._action[0] = self.kp * (obs[self._target] - obs[self._pos]) - self.kd * obs[self._vel]
+        return self._action.copy()
