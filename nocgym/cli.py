@@ -68,13 +68,12 @@ def demo(args: argparse.Namespace) -> int:
     return 0 if agree else 1
 
 
-def margins_table(args: argparse.Namespace) -> int:
-    from nocgym.analysis.__main__ import main
-
-    return main(args.rest)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["margins"]:  # its own parser, options and --help included
+        from nocgym.analysis.__main__ import main as margins_main
+
+        return margins_main(argv[1:])
     parser = argparse.ArgumentParser(
         prog="nocgym",
         description="Robots with realistic actuators, delays and sensors, where MPC meets RL.",
@@ -94,11 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=demo)
-    p = sub.add_parser(
-        "margins", help="margin table and Figs. 4.8-4.10 of Paper VI", add_help=False
-    )
-    p.add_argument("rest", nargs=argparse.REMAINDER)
-    p.set_defaults(func=margins_table)
+    sub.add_parser("margins", help="margin table and Figs. 4.8-4.10 (nocgym margins --help)")
     args = parser.parse_args(argv)
     return args.func(args)
 

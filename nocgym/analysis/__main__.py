@@ -13,7 +13,7 @@ from nocgym.analysis.margins import format_margin_table
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
     parser = argparse.ArgumentParser(
-        prog="python -m nocgym.analysis",
+        prog="nocgym margins",
         description=(
             "Stability analysis of the one-DoF joint loop of Paper VI: prints gain margin, "
             "phase/delay margin and sensitivity peak for the HyQ-like, StarlETH-like and "

@@ -1,0 +1,1 @@
+"""Performance benchmarks; each writes its figures to benchmarks/results/<name>.json."""
