@@ -1,12 +1,6 @@
-"""Stability analysis of the one-DoF joint loop of Paper VI (actuator dynamics and delay).
+"""Stability analysis of the one-DoF joint loop of Paper VI (actuator dynamics and delay)."""
 
-``paper6_figures`` is loaded on first use so that the margin functions work without matplotlib.
-"""
-
-from __future__ import annotations
-
-from typing import TYPE_CHECKING, Any
-
+from nocgym.analysis.figures import paper6_figures
 from nocgym.analysis.joint_loop import JointLoop, paper6_presets
 from nocgym.analysis.margins import (
     FrequencyResponse,
@@ -17,14 +11,13 @@ from nocgym.analysis.margins import (
     phase_margin,
     sensitivity_peak,
 )
-
-if TYPE_CHECKING:
-    from nocgym.analysis.figures import paper6_figures
+from nocgym.analysis.sampled_loop import SampledJointLoop
 
 __all__ = [
     "FrequencyResponse",
     "JointLoop",
     "Margins",
+    "SampledJointLoop",
     "format_margin_table",
     "gain_margin",
     "margins",
@@ -33,11 +26,3 @@ __all__ = [
     "phase_margin",
     "sensitivity_peak",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    if name == "paper6_figures":
-        from nocgym.analysis.figures import paper6_figures
-
-        return paper6_figures
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

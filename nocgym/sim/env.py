@@ -33,6 +33,7 @@ import numpy as np
 
 from nocgym.sim import _hardware
 from nocgym.sim.disturbances import ParameterRandomizer, WindState
+from nocgym.sim.hardware import SensorModel
 from nocgym.sim.layout import ObsLayout
 from nocgym.sim.profile import HardwareProfile, Presets, load_presets
 
@@ -174,6 +175,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         self._push_bodies = [self._body_id(p.body) for p in self.profile.pushes]
         self.randomized: dict[str, float] = {}
+        self.pushes: list[tuple[float, float, str, np.ndarray]] = []  # (start, end, body, wrench)
         self._renderer: mujoco.Renderer | None = None
 
     # -- timing -------------------------------------------------------------------------
@@ -428,4 +430,4 @@ class _Channel:
     name: str
     sensor: str
     component: int
-    model: Any
+    model: SensorModel
