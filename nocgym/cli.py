@@ -68,6 +68,18 @@ def demo(args: argparse.Namespace) -> int:
     return 0 if agree else 1
 
 
+def frames(args: argparse.Namespace) -> int:
+    """Writes a frame strip of one env."""
+    import nocgym
+    from nocgym.frames import frame_strip
+
+    if args.env_id not in nocgym.ENVS:
+        print(f"unknown env {args.env_id!r}; known: {sorted(nocgym.ENVS)}", file=sys.stderr)
+        return 2
+    print(frame_strip(args.env_id, args.out, args.times, seed=args.seed, policy=args.policy))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["margins"]:  # its own parser, options and --help included
@@ -94,6 +106,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=demo)
     sub.add_parser("margins", help="margin table and Figs. 4.8-4.10 (nocgym margins --help)")
+    p = sub.add_parser("frames", help="render a strip of frames of an env to a PNG")
+    p.add_argument("env_id", help="e.g. nocgym/Joint-v0")
+    p.add_argument("--out", required=True, help="PNG file to write")
+    p.add_argument(
+        "--times",
+        type=float,
+        nargs="+",
+        default=[0.0, 0.5, 1.0, 2.0],
+        help="simulated times of the frames [s]",
+    )
+    p.add_argument("--policy", choices=["reference", "zero"], default="reference")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=frames)
     args = parser.parse_args(argv)
     return args.func(args)
 

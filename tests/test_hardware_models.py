@@ -239,3 +239,13 @@ def test_negative_or_unrepresentable_delays_are_refused():
         ActuatorModel(delay=Delay(0.00015)).to_kernel(1e-4)
     with pytest.raises(ValueError, match="does not divide"):
         SensorModel(rate=300.0).period(1e-4)
+
+
+def test_components_of_one_sensor_drop_together():
+    truth = np.stack([np.arange(5000.0), -np.arange(5000.0)], axis=1)
+    lead = SensorModel(dropout=0.25)
+    params = [lead.to_kernel(DT, 0, -1), lead.to_kernel(DT, 1, -1, dropout_with=0)]
+    y = run_sensors(params, [0, 0], [0.0, 0.0], 9, truth)
+    held = y[1:] == y[:-1]
+    np.testing.assert_array_equal(held[:, 0], held[:, 1])
+    assert held[:, 0].mean() == pytest.approx(0.25, abs=0.03)

@@ -24,6 +24,9 @@ class JointPD:
         self.kp, self.kd = kp * scale, kd * scale
         self._action = np.zeros(1)
 
+    def reset(self) -> None:
+        """Nothing to forget between episodes."""
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         self._action[0] = self.kp * (obs[self._target] - obs[self._pos]) - self.kd * obs[self._vel]
         return self._action.copy()

@@ -1,22 +1,29 @@
-"""The nocgym environments, one module per robot family, and their registration."""
+"""The nocgym environments, one module per robot family, and their registration.
+
+Each module lists its ids in ``REGISTRATIONS``: id -> ``Registration``.
+"""
 
 from __future__ import annotations
 
 import gymnasium as gym
 
+from nocgym.envs import joint
 from nocgym.envs.joint import JointEnv
+from nocgym.envs.registration import Registration
 
-# id -> (entry point, max episode steps, default kwargs, tags for suites)
-ENVS: dict[str, tuple[str, int, dict, tuple[str, ...]]] = {
-    "nocgym/Joint-v0": ("nocgym.envs.joint:JointEnv", 2000, {}, ("leaderboard", "paper6")),
-}
+ENVS: dict[str, Registration] = {**joint.REGISTRATIONS}
 
 
 def register_all() -> None:
     """Registers every env id under the ``nocgym/`` namespace (idempotent)."""
-    for env_id, (entry, steps, kwargs, _tags) in ENVS.items():
+    for env_id, reg in ENVS.items():
         if env_id not in gym.registry:
-            gym.register(env_id, entry_point=entry, max_episode_steps=steps, kwargs=kwargs)
+            gym.register(
+                env_id,
+                entry_point=reg.entry_point,
+                max_episode_steps=reg.max_episode_steps,
+                kwargs=dict(reg.kwargs),
+            )
 
 
-__all__ = ["ENVS", "JointEnv", "register_all"]
+__all__ = ["ENVS", "JointEnv", "Registration", "register_all"]

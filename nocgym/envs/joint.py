@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from dm_control import mjcf
 
+from nocgym.envs.registration import Registration
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 
 MASS = 0.7  # kg, Paper VI
@@ -64,7 +65,7 @@ def build_mjcf() -> str:
         contype=0,
         conaffinity=0,
     )
-    world.add("camera", name="side", pos=[0, -1.3, 0.45], xyaxes=[1, 0, 0, 0, 0.35, 1])
+    world.add("camera", name="side", pos=[0, -0.75, 0.3], xyaxes=[1, 0, 0, 0, 0.3, 1], fovy=40)
     slider = world.add("body", name="slider", pos=[0, 0, 0.1])
     slider.add("joint", name="slide", type="slide", axis=[1, 0, 0])
     slider.add(
@@ -284,3 +285,13 @@ class JointEnv(RobotEnv):
             actuator={"type": act.type, "wn": act.wn, "zeta": act.zeta, "delay": act.delay.min},
             pd_gains=self.pd_gains,
         )
+
+
+REGISTRATIONS = {
+    "nocgym/Joint-v0": Registration(
+        "nocgym.envs.joint:JointEnv",
+        max_episode_steps=2000,
+        tags=("leaderboard", "paper6"),
+        reference="nocgym.controllers.pd:JointPD",
+    ),
+}

@@ -145,6 +145,7 @@ struct SensorParams {
   int fd_of = -1;   // channel whose finite difference this channel reports
   double noise_std = 0, bias_rw_std = 0, quantum = 0, dropout = 0;
   int period = 1;  // physics steps per sample
+  int dropout_with = -1;  // earlier channel whose dropout this one shares (one sensor frame)
   int max_delay = 0;
   double dt = 0;  // physics step, for finite differences
 };
@@ -253,12 +254,17 @@ class SensorBank {
       if (p.fd_of >= 0 && p_[p.fd_of].period != p.period)
         throw std::invalid_argument(name + ": finite difference needs the source's sample period");
       if (p.fd_of < 0 && p.source < 0) throw std::invalid_argument(name + ": no source");
+      if (p.dropout_with >= static_cast<int>(i) ||
+          (p.dropout_with >= 0 && p_[p.dropout_with].period != p.period))
+        throw std::invalid_argument(name + ": dropout_with must be an earlier channel of the "
+                                    "same sample period");
     }
     bias_.assign(n, 0.0);
     value_.assign(n, 0.0);
     prev_.assign(n, 0.0);
     since_.assign(n, 0);
     fresh_.assign(n, 0);
+    lost_.assign(n, 0);
     dropped_.assign(n, 0);
     delay_.resize(n);
     for (size_t i = 0; i < n; ++i) delay_[i].init(1, p_[i].max_delay);
@@ -321,7 +327,10 @@ class SensorBank {
         if (p.noise_std > 0) v += p.noise_std * rng.normal();
         if (p.bias_rw_std > 0) bias_[i] += p.bias_rw_std * rng.normal();
         if (p.quantum > 0) v = p.quantum * std::nearbyint(v / p.quantum);
-        if (!first && p.dropout > 0 && rng.uniform() < p.dropout) {
+        const bool lost = p.dropout_with >= 0 ? lost_[p.dropout_with]
+                                               : (!first && p.dropout > 0 && rng.uniform() < p.dropout);
+        lost_[i] = lost;
+        if (lost) {
           fresh_[i] = 0;
           ++dropped_[i];
           continue;  // the driver keeps the last good value
@@ -335,7 +344,7 @@ class SensorBank {
   std::vector<SensorParams> p_;
   std::vector<double> bias_, value_, prev_;
   std::vector<int64_t> since_;
-  std::vector<char> fresh_;
+  std::vector<char> fresh_, lost_;
   std::vector<int64_t> dropped_;
   std::vector<DelayLine> delay_;
 };
@@ -650,6 +659,7 @@ PYBIND11_MODULE(_hardware, m) {
       .def_readwrite("bias_rw_std", &SensorParams::bias_rw_std)
       .def_readwrite("quantum", &SensorParams::quantum)
       .def_readwrite("dropout", &SensorParams::dropout)
+      .def_readwrite("dropout_with", &SensorParams::dropout_with)
       .def_readwrite("period", &SensorParams::period)
       .def_readwrite("max_delay", &SensorParams::max_delay)
       .def_readwrite("dt", &SensorParams::dt);

@@ -80,6 +80,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
     robot: ClassVar[str]  # presets file: nocgym/envs/profiles/<robot>.toml
     episode_seconds: ClassVar[float] = 10.0  # how far ahead pushes are scheduled
+    # A subclass with other modes lists them here and maps them in _action_map.
+    action_modes: ClassVar[tuple[str, ...]] = ACTION_MODES
     obs_layout: ObsLayout
 
     def __init__(
@@ -105,8 +107,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(
                 f"control_dt {control_dt} s must be a whole multiple of physics_dt {physics_dt} s"
             )
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; use one of {ACTION_MODES}")
+        if action_mode not in self.action_modes:
+            raise ValueError(f"unknown action_mode {action_mode!r}; use one of {self.action_modes}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array'")
         self.physics_dt = physics_dt
@@ -264,13 +266,21 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, reward, terminated, False, info
 
     def _action_map(self) -> list[int]:
-        """Where each action element goes in the (target, velocity target, feedforward) rows."""
+        """Where each action element goes in the (target, velocity target, feedforward) rows.
+
+        ``torque``: feedforward of each actuator (the actuator input, whatever its unit);
+        ``position``: PD targets; ``pd_ff``: PD targets, then feedforwards.
+        """
         n = len(self._actuation)
         if self.action_mode == "torque":
             return [3 * i + 2 for i in range(n)]
         if self.action_mode == "position":
             return [3 * i for i in range(n)]
-        return [3 * i for i in range(n)] + [3 * i + 2 for i in range(n)]
+        if self.action_mode == "pd_ff":
+            return [3 * i for i in range(n)] + [3 * i + 2 for i in range(n)]
+        raise NotImplementedError(
+            f"{type(self).__name__} must map action_mode {self.action_mode!r}"
+        )
 
     # -- hooks for the task -------------------------------------------------------------
     def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
@@ -390,7 +400,9 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                     fd_of = first[src] + j
                 label = name if dim == 1 else f"{name}[{j}]"
                 channels.append(_Channel(label, name, j, model))
-                params.append(model.to_kernel(dt, int(m.sensor_adr[s]) + j, fd_of))
+                # All components of a sensor lose a frame together.
+                share = first[name] if j > 0 else -1
+                params.append(model.to_kernel(dt, int(m.sensor_adr[s]) + j, fd_of, share))
         return channels, params
 
     def _actuator_params(self) -> list[_hardware.ActuatorParams]:

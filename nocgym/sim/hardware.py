@@ -183,7 +183,8 @@ class SensorModel:
     bias_density: bias random walk [unit/s/sqrt(Hz)]; bias_init_std: bias at reset.
     quantum: resolution [unit] (mid-tread rounding); or counts_per_unit for an encoder,
         or adc_bits with adc_range (full span) for an A/D converter.
-    dropout: probability that a sample is lost (the last value is held).
+    dropout: probability that a sample is lost (the last value is held); the components
+        of one MuJoCo sensor (a motion-capture frame) are lost together.
     rate: sample rate [Hz], ``None`` for every physics step.
     delay: measurement delay (transport to the policy).
     finite_difference: name of the channel whose finite difference this one reports,
@@ -248,8 +249,13 @@ class SensorModel:
             )
         return n
 
-    def to_kernel(self, dt: float, source: int, fd_of: int) -> _hardware.SensorParams:
+    def to_kernel(
+        self, dt: float, source: int, fd_of: int, dropout_with: int = -1
+    ) -> _hardware.SensorParams:
+        """Per-sample parameters; ``dropout_with`` names the channel whose lost samples
+        this one shares (the components of one sensor lose a frame together)."""
         p = _hardware.SensorParams()
+        p.dropout_with = dropout_with
         period = self.period(dt)
         ts = period * dt
         p.source, p.fd_of, p.period, p.dt = source, fd_of, period, dt
