@@ -173,6 +173,14 @@ def test_bad_profile_tables_name_the_problem(table, message):
         JointEnv(profile=table)
 
 
+def test_bad_target_schedules_raise():
+    env = JointEnv()
+    with pytest.raises(ValueError, match="targets"):
+        env.reset(seed=0, options={"targets": [0.1, 3.0]})
+    with pytest.raises(ValueError, match="targets"):
+        env.reset(seed=0, options={"targets": [np.nan]})
+
+
 def test_bad_constructor_arguments_raise():
     with pytest.raises(ValueError, match="action_mode"):
         JointEnv(action_mode="velocity")

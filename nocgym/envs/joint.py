@@ -239,7 +239,10 @@ class JointEnv(RobotEnv):
         n = int(np.ceil(self.episode_seconds / self.step_interval)) + 1
         self.targets = rng.uniform(-self.step_size, self.step_size, size=n)
         if "targets" in options:  # a fixed schedule, for experiments
-            self.targets = np.asarray(options["targets"], dtype=np.float64)
+            targets = np.atleast_1d(np.asarray(options["targets"], dtype=np.float64))
+            if targets.size == 0 or not np.all(np.abs(targets) < TRAVEL):
+                raise ValueError(f"options['targets'] must be positions within +-{TRAVEL} m")
+            self.targets = targets
         self._target = float(self.targets[0])
         self._mocap[0, 0] = self._target
 
