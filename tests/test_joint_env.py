@@ -312,3 +312,24 @@ def test_rgb_array_rendering():
     env.close()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 0 and not np.array_equal(first, frame)
+
+
+def test_pushes_stop_when_told():
+    from nocgym.sim import Pushes
+
+    pushes = Pushes(body="slider", force=5.0, interval=(0.1, 0.2), start=0.1, stop=1.0)
+    schedule = pushes.schedule(np.random.default_rng(0), horizon=10.0)
+    assert schedule and all(start < 1.0 for start, _, _ in schedule)
+    with pytest.raises(ValueError, match="stop"):
+        Pushes(body="slider", start=2.0, stop=1.0)
+
+
+def test_torque_speed_line_reads_the_actuator_velocity():
+    table = {"actuator": {"effort_limit": 100.0, "velocity_limit": 2.0}}
+    env = JointEnv(profile=table)
+    env.reset(seed=0)
+    for _ in range(20):
+        _, _, _, _, info = env.step(np.array([100.0]))
+    v = info["true_state"]["velocity"]
+    assert 0 < v < 2.0
+    assert env.applied[-1, 0] == pytest.approx(100.0 * (1 - v / 2.0), rel=0.05)

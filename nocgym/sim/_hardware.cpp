@@ -132,7 +132,7 @@ struct ActuatorParams {
   double saturation_effort = kInf, velocity_limit = kInf;  // DC-motor torque-speed line
   double kp = 0, kd = 0;                  // embedded low-level PD
   int pos_channel = -1, vel_channel = -1;  // sensor channels the PD reads
-  int qpos_index = -1, qvel_index = -1;    // joint of the actuator (SEA, torque-speed)
+  int qpos_index = -1, qvel_index = -1;    // joint of a series-elastic actuator
   int ctrl_index = 0;
   bool square_output = false;  // ctrl = gain * y |y| (rotor speed -> thrust)
   double output_gain = 1;
@@ -187,8 +187,10 @@ class ActuatorBank {
   }
 
   // Advances channel i by one physics step with desired force u; returns the
-  // saturated output and sets *saturated.
-  double step(size_t i, double u, const double* qpos, const double* qvel, bool* saturated) {
+  // saturated output and sets *saturated. `speed` is the actuator's own velocity
+  // (MuJoCo's actuator_velocity), which the torque-speed line limits.
+  double step(size_t i, double u, const double* qpos, const double* qvel, double speed,
+              bool* saturated) {
     const ActuatorParams& p = p_[i];
     delay_[i].push(&u);
     const double ud = *delay_[i].read();
@@ -224,9 +226,9 @@ class ActuatorBank {
     }
     double lo = p.lower, hi = p.upper;
     if (std::isfinite(p.velocity_limit)) {
-      const double qd = qvel[p.qvel_index];
-      hi = std::min(hi, std::clamp(p.saturation_effort * (1.0 - qd / p.velocity_limit), 0.0, kInf));
-      lo = std::max(lo, std::clamp(p.saturation_effort * (-1.0 - qd / p.velocity_limit), -kInf, 0.0));
+      const double v = speed / p.velocity_limit;
+      hi = std::min(hi, std::clamp(p.saturation_effort * (1.0 - v), 0.0, kInf));
+      lo = std::max(lo, std::clamp(p.saturation_effort * (-1.0 - v), -kInf, 0.0));
     }
     const double out = std::clamp(y, lo, hi);
     *saturated = out != y;
@@ -367,6 +369,7 @@ class HardwareLoop {
                py::array_t<double, py::array::c_style> ctrl,
                py::array_t<double, py::array::c_style> qpos,
                py::array_t<double, py::array::c_style> qvel,
+               py::array_t<double, py::array::c_style> actuator_velocity,
                py::array_t<double, py::array::c_style> sensordata,
                py::array_t<double, py::array::c_style> xfrc_applied,
                std::vector<ActuatorParams> actuators, std::vector<SensorParams> sensors,
@@ -381,7 +384,7 @@ class HardwareLoop {
         decimation_(decimation),
         act_(std::move(actuators)),
         sens_(std::move(sensors)),
-        keep_{ctrl, qpos, qvel, sensordata, xfrc_applied, base_wrench, measurement, applied,
+        keep_{ctrl, qpos, qvel, actuator_velocity, sensordata, xfrc_applied, base_wrench, measurement, applied,
               saturated} {
     if (!step1_ || !step2_ || !model_ || !data_) throw std::invalid_argument("null MuJoCo pointer");
     if (decimation_ < 1) throw std::invalid_argument("decimation must be >= 1");
@@ -391,6 +394,7 @@ class HardwareLoop {
     nctrl_ = ctrl.size();
     qpos_ = qpos.mutable_data();
     qvel_ = qvel.mutable_data();
+    actvel_ = writable(actuator_velocity, "actuator_velocity", nctrl_);
     sensordata_ = sensordata.mutable_data();
     xfrc_ = xfrc_applied.mutable_data();
     nxfrc_ = xfrc_applied.size();
@@ -406,8 +410,7 @@ class HardwareLoop {
       if ((p.kp != 0 && (p.pos_channel < 0 || p.pos_channel >= ns)) ||
           (p.kd != 0 && (p.vel_channel < 0 || p.vel_channel >= ns)))
         throw std::invalid_argument(name + ": PD gains set but no sensor channel to read");
-      if ((p.type == kSeriesElastic || std::isfinite(p.velocity_limit)) &&
-          (p.qpos_index < 0 || p.qvel_index < 0))
+      if (p.type == kSeriesElastic && (p.qpos_index < 0 || p.qvel_index < 0))
         throw std::invalid_argument(name + ": needs the joint's qpos/qvel index");
       if (p.type == kSeriesElastic && !(p.stiffness > 0))
         throw std::invalid_argument(name + ": series-elastic stiffness must be > 0");
@@ -527,7 +530,7 @@ class HardwareLoop {
       if (p.kp != 0) u += p.kp * (cmd[3 * i] - sens_.current(p.pos_channel));
       if (p.kd != 0) u += p.kd * (cmd[3 * i + 1] - sens_.current(p.vel_channel));
       bool sat = false;
-      const double y = act_.step(i, u, qpos_, qvel_, &sat);
+      const double y = act_.step(i, u, qpos_, qvel_, actvel_[p.ctrl_index], &sat);
       saturated_[i] += sat;
       applied_[k * na + i] = y;
       ctrl_[p.ctrl_index] = p.output_gain * (p.square_output ? y * std::abs(y) : y);
@@ -559,7 +562,7 @@ class HardwareLoop {
   ActuatorBank act_;
   SensorBank sens_;
   std::vector<py::object> keep_;  // the numpy arrays whose memory the raw pointers use
-  double *ctrl_, *qpos_, *qvel_, *sensordata_, *xfrc_, *base_, *meas_, *applied_;
+  double *ctrl_, *qpos_, *qvel_, *actvel_, *sensordata_, *xfrc_, *base_, *meas_, *applied_;
   int64_t* saturated_;
   py::ssize_t nctrl_ = 0, nxfrc_ = 0;
   DelayLine setpoint_;
@@ -591,7 +594,7 @@ py::array_t<double> run_actuator(const ActuatorParams& params, int delay,
   double* y = out.mutable_data();
   for (py::ssize_t k = 0; k < n; ++k) {
     bool sat;
-    y[k] = bank.step(0, u.data()[k], q + k, qvel.data() + k, &sat);
+    y[k] = bank.step(0, u.data()[k], q + k, qvel.data() + k, qvel.data()[k], &sat);
   }
   return out;
 }
@@ -666,6 +669,7 @@ PYBIND11_MODULE(_hardware, m) {
   py::class_<HardwareLoop>(m, "HardwareLoop")
       .def(py::init<uintptr_t, uintptr_t, uintptr_t, uintptr_t, int, py::array_t<double, py::array::c_style>,
                     py::array_t<double, py::array::c_style>, py::array_t<double, py::array::c_style>,
+                    py::array_t<double, py::array::c_style>,
                     py::array_t<double, py::array::c_style>, py::array_t<double, py::array::c_style>,
                     std::vector<ActuatorParams>, std::vector<SensorParams>, int,
                     py::array_t<double, py::array::c_style>, py::array_t<double, py::array::c_style>,

@@ -29,9 +29,10 @@ class Pushes:
     """Random pushes: a force (and torque) on ``body`` for ``duration`` s, repeated.
 
     The first push starts after ``start`` s, the gaps between push starts are drawn from
-    ``interval`` [s]; magnitudes from ``force`` [N] and ``torque`` [N m]; the direction
-    from ``direction`` (``horizontal``: random in the world x-y plane, ``any``: random
-    in 3D, or an axis ``x``/``y``/``z`` with random sign).
+    ``interval`` [s], and no push starts after ``stop`` s (if given); magnitudes from
+    ``force`` [N] and ``torque`` [N m]; the direction from ``direction``
+    (``horizontal``: random in the world x-y plane, ``any``: random in 3D, or an axis
+    ``x``/``y``/``z`` with random sign).
     """
 
     body: str
@@ -40,6 +41,7 @@ class Pushes:
     duration: float = 0.1
     interval: float | tuple[float, float] = (1.0, 3.0)
     start: float = 0.5
+    stop: float | None = None
     direction: str = "horizontal"
 
     def __post_init__(self) -> None:
@@ -53,6 +55,8 @@ class Pushes:
             raise ValueError(f"pushes duration must be > 0 s, got {self.duration!r}")
         if not (self.start >= 0 and math.isfinite(self.start)):
             raise ValueError(f"pushes start must be >= 0 s, got {self.start!r}")
+        if self.stop is not None and not self.stop >= self.start:
+            raise ValueError(f"pushes stop ({self.stop} s) must not be before start")
         if self.direction not in DIRECTIONS:
             raise ValueError(f"pushes direction {self.direction!r} is unknown; use {DIRECTIONS}")
 
@@ -65,6 +69,8 @@ class Pushes:
         flo, fhi = _range(self.force, "force")
         tlo, thi = _range(self.torque, "torque")
         ilo, ihi = _range(self.interval, "interval")
+        if self.stop is not None:
+            horizon = min(horizon, self.stop)
         while t < horizon:
             wrench = np.zeros(6)
             wrench[:3] = rng.uniform(flo, fhi) * self._direction(rng)

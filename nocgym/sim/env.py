@@ -156,6 +156,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             d.ctrl,
             d.qpos,
             d.qvel,
+            d.actuator_velocity,
             d.sensordata,
             d.xfrc_applied,
             actuator_params,
@@ -263,7 +264,9 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._bad_acceleration.number > 0:  # MuJoCo reset the state after a blow-up
             info["diverged"] = True
             terminated = True
-        return obs, reward, terminated, False, info
+        truncated = not terminated and self._truncated()
+        self._step_info(info, terminated, truncated)
+        return obs, reward, terminated, truncated, info
 
     def _action_map(self) -> list[int]:
         """Where each action element goes in the (target, velocity target, feedforward) rows.
@@ -301,6 +304,16 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _terminated(self) -> bool:
         return False
+
+    def _truncated(self) -> bool:
+        """True when the task's own time is up (registration adds its step limit too)."""
+        return False
+
+    def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
+        """Adds task metrics to ``info``; on an episode's last step, its summary."""
+
+    def _before_render(self) -> None:
+        """Places things that only matter on screen (cameras, markers) before a frame."""
 
     def _true_state(self) -> dict[str, Any]:
         raise NotImplementedError
@@ -348,6 +361,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        self._before_render()
         self._renderer.update_scene(self.data, camera=self.camera)
         return self._renderer.render()
 
