@@ -106,10 +106,13 @@ class DelayLine {
     for (int i = 0; i < capacity_; ++i) std::copy(v, v + width_, &buf_[i * width_]);
   }
   void push(const double* v) {
-    head_ = (head_ + 1) % capacity_;
+    if (++head_ == capacity_) head_ = 0;
     std::copy(v, v + width_, &buf_[head_ * width_]);
   }
-  const double* read() const { return &buf_[((head_ - delay_ + capacity_) % capacity_) * width_]; }
+  const double* read() const {
+    const int i = head_ >= delay_ ? head_ - delay_ : head_ - delay_ + capacity_;
+    return &buf_[i * width_];
+  }
 
  private:
   int width_ = 0, capacity_ = 1, head_ = 0, delay_ = 0;
@@ -173,16 +176,18 @@ class ActuatorBank {
   size_t size() const { return p_.size(); }
   const ActuatorParams& params(size_t i) const { return p_[i]; }
 
-  // Rest state: no force, motor at the joint (SEA spring relaxed).
-  void reset(const std::vector<int>& delays, const double* qpos) {
+  // Steady state at output `output[i]` (as if held there before t = 0): the delay line
+  // full of it, the loop settled on it, an SEA spring deflected to deliver it.
+  void reset(const std::vector<int>& delays, const double* qpos, const double* output) {
     if (delays.size() != p_.size()) throw std::invalid_argument("one delay per actuator expected");
-    const double zero = 0.0;
     for (size_t i = 0; i < p_.size(); ++i) {
+      const double y = output ? output[i] : 0.0;
       delay_[i].set_delay(delays[i]);
-      delay_[i].fill(&zero);
-      y_[i] = 0.0;
+      delay_[i].fill(&y);
+      y_[i] = y;
       x1_[i] = 0.0;
-      x0_[i] = (p_[i].type == kSeriesElastic && qpos) ? qpos[p_[i].qpos_index] : 0.0;
+      x0_[i] = y;
+      if (p_[i].type == kSeriesElastic) x0_[i] = (qpos ? qpos[p_[i].qpos_index] : 0.0) + y / p_[i].stiffness;
     }
   }
 
@@ -419,14 +424,20 @@ class HardwareLoop {
     command_.assign(3 * act_.size(), 0.0);
   }
 
+  // `initial_command` (3 per actuator) and `initial_output` (1 per actuator) are what the
+  // hardware was doing before t = 0: the setpoint line holds the command, the actuators
+  // deliver the output.
   void reset(uint64_t seed, int setpoint_delay, const std::vector<int>& actuator_delays,
-             const std::vector<int>& sensor_delays, const std::vector<double>& initial_bias) {
+             const std::vector<int>& sensor_delays, const std::vector<double>& initial_bias,
+             const std::vector<double>& initial_command, const std::vector<double>& initial_output) {
+    if (initial_command.size() != command_.size() || initial_output.size() != act_.size())
+      throw std::invalid_argument("initial command needs 3 values and initial output 1 per actuator");
     rng_.seed(seed);
     step_count_ = 0;
     setpoint_.set_delay(setpoint_delay);
-    std::fill(command_.begin(), command_.end(), 0.0);
+    command_ = initial_command;
     setpoint_.fill(command_.data());
-    act_.reset(actuator_delays, qpos_);
+    act_.reset(actuator_delays, qpos_, initial_output.data());
     sens_.reset(sensor_delays, initial_bias, sensordata_, rng_);
     events_.clear();
     write_measurement();
@@ -474,9 +485,10 @@ class HardwareLoop {
   }
 
   // One control step: validates and clips the action (written to `clipped_action`),
-  // runs `decimation` physics steps and returns (was_clipped, saturated actuator-steps).
+  // runs `decimation` physics steps and returns 2 * (saturated actuator-steps) +
+  // (1 if the action was clipped): one int, because this runs on every env step.
   // A NaN or inf raises ValueError before anything moves.
-  py::tuple step(py::array_t<double, py::array::c_style | py::array::forcecast> action,
+  int64_t step(py::array_t<double, py::array::c_style | py::array::forcecast> action,
                  py::array_t<double, py::array::c_style> clipped_action) {
     const size_t n = action_map_.size();
     if (static_cast<size_t>(action.size()) != n || static_cast<size_t>(clipped_action.size()) != n)
@@ -503,7 +515,7 @@ class HardwareLoop {
     }
     int64_t total = 0;
     for (size_t i = 0; i < na; ++i) total += saturated_[i];
-    return py::make_tuple(clipped, total);
+    return 2 * total + (clipped ? 1 : 0);
   }
 
   int64_t step_count() const { return step_count_; }
@@ -589,7 +601,7 @@ py::array_t<double> run_actuator(const ActuatorParams& params, int delay,
   p.qpos_index = p.qvel_index = 0;
   ActuatorBank bank({p});
   const double* q = qpos.data();
-  bank.reset({delay}, n ? q : nullptr);
+  bank.reset({delay}, n ? q : nullptr, nullptr);
   py::array_t<double> out(n);
   double* y = out.mutable_data();
   for (py::ssize_t k = 0; k < n; ++k) {

@@ -23,7 +23,7 @@ from __future__ import annotations
 import ctypes
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from nocgym.sim import _hardware
 from nocgym.sim.disturbances import ParameterRandomizer, WindState
-from nocgym.sim.hardware import SensorModel
+from nocgym.sim.hardware import Delay, SensorModel
 from nocgym.sim.layout import ObsLayout
 from nocgym.sim.profile import HardwareProfile, Presets, load_presets
 
@@ -168,6 +168,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             self.saturated,
         )
         self._action_shape = self.action_space.shape
+        self._action = np.zeros(self._action_shape)
         self._loop.set_action_map(
             self._action_map(), self.action_space.low.tolist(), self.action_space.high.tolist()
         )
@@ -207,24 +208,25 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         act_delays = [
             prof.actuator(a.actuator).delay.draw(rng, dt, "actuator delay") for a in self._actuation
         ]
-        sensor_delays = [
-            ch.model.delay.draw(rng, dt, f"sensor {ch.sensor!r} delay")
-            if ch.component == 0
-            else None
-            for ch in self._channels
-        ]
-        for i, _ch in enumerate(self._channels):  # components of one sensor share a delay
-            if sensor_delays[i] is None:
-                sensor_delays[i] = sensor_delays[i - 1]
+        sensor_delays: list[int] = []
+        for i, ch in enumerate(self._channels):  # one draw per sensor (or frame)
+            sensor_delays.append(
+                ch.model.delay.draw(rng, dt, f"sensor {ch.sensor!r} delay")
+                if ch.delay_from == i
+                else sensor_delays[ch.delay_from]
+            )
         bias = [ch.model.bias_init_std * rng.standard_normal() for ch in self._channels]
         self._base_wrench[:] = 0.0
         self._wind.reset(rng, self._base_wrench)
+        command, output = self._initial_actuation()
         self._loop.reset(
             int(rng.integers(0, 2**63)),
             prof.setpoint_delay.draw(rng, dt, "setpoint delay"),
             act_delays,
             sensor_delays,
             bias,
+            np.asarray(command, dtype=np.float64).ravel().tolist(),
+            np.asarray(output, dtype=np.float64).tolist(),
         )
         self.pushes = []
         for body, pushes in zip(self._push_bodies, prof.pushes, strict=True):
@@ -232,7 +234,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                 self._loop.add_wrench_event(round(start / dt), round(end / dt), body, list(wrench))
                 self.pushes.append((start, end, pushes.body, wrench))
         self.saturated[:] = 0
-        self.applied[:] = 0.0
+        self.applied[:] = output  # the actuators hold their initial outputs
         self._steps = 0
         return self._observation(), {
             "true_state": self._true_state(),
@@ -250,15 +252,15 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._wind_on:
             self._wind.step(self.np_random, self._base_wrench)
         # Validation, clipping and the physics-rate loop run in one compiled call.
-        action = np.empty(self._action_shape)
-        clipped, saturated = self._loop.step(a, action)
+        action = self._action  # valid until the next step
+        status = self._loop.step(a, action)
         self._steps += self.decimation
         obs = self._observation()
         info = self._reward_terms(action)
         reward = float(sum(info.values()))
         info["time"] = self._steps * self.physics_dt
-        info["action_clipped"] = clipped
-        info["saturated_steps"] = saturated
+        info["action_clipped"] = bool(status & 1)
+        info["saturated_steps"] = status >> 1
         info["true_state"] = self._true_state()
         terminated = self._terminated()
         if self._bad_acceleration.number > 0:  # MuJoCo reset the state after a blow-up
@@ -288,6 +290,20 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- hooks for the task -------------------------------------------------------------
     def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
         """Sets the initial state in ``self.data`` and draws the task (goals, schedules)."""
+
+    def _initial_actuation(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the hardware was doing before t = 0, as (command rows, actuator outputs).
+
+        The rows (position target, velocity target, feedforward) fill the setpoint delay
+        line, the outputs the actuators' states. By default the joint PDs hold the initial
+        pose and no force is applied; a hexrotor would start with its rotors at hover.
+        """
+        command = np.zeros((len(self._actuation), 3))
+        for i, a in enumerate(self._actuation):
+            if a.joint is not None and self.action_mode in ("position", "pd_ff"):
+                j = self._id(mujoco.mjtObj.mjOBJ_JOINT, a.joint, "joint")
+                command[i, 0] = self.data.qpos[self.model.jnt_qposadr[j]]
+        return command, np.zeros(len(self._actuation))
 
     def _before_physics(self) -> None:
         """Per control step task update before physics runs (e.g. moving targets)."""
@@ -396,6 +412,28 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             model = self.profile.sensor(name)
             dim = int(m.sensor_dim[s])
             first[name] = len(channels)
+            # The channel whose delay draw and lost samples this sensor shares.
+            leader = first[name]
+            if model.frame_with is not None:
+                lead = model.frame_with
+                if lead not in first or lead == name:
+                    raise ValueError(
+                        f"sensor {name!r}: frame_with {lead!r} must be a sensor "
+                        f"defined before it in the model"
+                    )
+                lead_model = self.profile.sensor(lead)
+                if model.rate != lead_model.rate:
+                    raise ValueError(
+                        f"sensor {name!r} shares a frame with {lead!r} but not "
+                        f"its rate ({model.rate} vs {lead_model.rate} Hz)"
+                    )
+                if model.delay != Delay() or model.dropout:
+                    raise ValueError(
+                        f"sensor {name!r} takes its delay and dropout from "
+                        f"{lead!r} (frame_with); do not set its own"
+                    )
+                model = replace(model, delay=lead_model.delay, dropout=lead_model.dropout)
+                leader = first[lead]
             for j in range(dim):
                 fd_of = -1
                 if model.finite_difference is not None:
@@ -413,9 +451,10 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                         )
                     fd_of = first[src] + j
                 label = name if dim == 1 else f"{name}[{j}]"
-                channels.append(_Channel(label, name, j, model))
-                # All components of a sensor lose a frame together.
-                share = first[name] if j > 0 else -1
+                index = len(channels)
+                channels.append(_Channel(label, name, j, model, leader))
+                # All components of a sensor (or of one frame) lose a frame together.
+                share = leader if leader != index else -1
                 params.append(model.to_kernel(dt, int(m.sensor_adr[s]) + j, fd_of, share))
         return channels, params
 
@@ -457,3 +496,4 @@ class _Channel:
     sensor: str
     component: int
     model: SensorModel
+    delay_from: int  # channel whose delay draw (and lost frames) this one shares

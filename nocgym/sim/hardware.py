@@ -189,6 +189,9 @@ class SensorModel:
     delay: measurement delay (transport to the policy).
     finite_difference: name of the channel whose finite difference this one reports,
         in place of its own source (velocities from encoders).
+    frame_with: name of an earlier sensor that this one arrives with in one frame (a
+        motion-capture pose: position and attitude); it takes that sensor's delay draw
+        and lost frames, and must have its rate.
     """
 
     noise_density: float = 0.0
@@ -203,6 +206,7 @@ class SensorModel:
     rate: float | None = None
     delay: Delay = field(default_factory=Delay)
     finite_difference: str | None = None
+    frame_with: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("noise_density", "noise_std", "bias_density", "bias_init_std", "quantum"):
