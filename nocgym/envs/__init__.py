@@ -7,11 +7,15 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from nocgym.envs import joint
+from nocgym.envs import ballbot, hexrotor, joint
 from nocgym.envs.joint import JointEnv
 from nocgym.envs.registration import Registration
 
-ENVS: dict[str, Registration] = {**joint.REGISTRATIONS}
+ENVS: dict[str, Registration] = {
+    **joint.REGISTRATIONS,
+    **ballbot.REGISTRATIONS,
+    **hexrotor.REGISTRATIONS,
+}
 
 
 def register_all() -> None:

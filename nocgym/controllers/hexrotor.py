@@ -1,0 +1,339 @@
+"""Cascaded PD flight control: the reference policy of the hexrotor envs (thesis Paper I).
+
+Position PID -> desired acceleration -> collective thrust and attitude -> attitude PD
+(body moments) -> allocation pseudo-inverse -> rotor speeds, with a small estimator in
+front that turns the late, noisy and sometimes missing motion-capture frames and the
+gyro into a current pose and velocity, as the onboard computer of a real vehicle must.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import deque
+
+import gymnasium as gym
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of 3-vectors (np.cross costs ten times more at this size)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _hat(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def so3_exp(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
+    a = math.sqrt(float(w @ w))
+    k = _hat(w)
+    if a < 1e-9:
+        return np.eye(3) + k
+    return np.eye(3) + math.sin(a) / a * k + (1 - math.cos(a)) / (a * a) * (k @ k)
+
+
+def so3_log(r: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] of the rotation matrix ``r``."""
+    c = min(1.0, max(-1.0, (np.trace(r) - 1.0) / 2))
+    a = math.acos(c)
+    v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if a < 1e-6:
+        return v / 2
+    return v * (a / (2 * math.sin(a)))
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def quat_yaw(q: np.ndarray) -> float:
+    """Heading [rad] of the unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+Knot = tuple[float, np.ndarray, np.ndarray, np.ndarray]  # time, position, velocity, accel
+
+
+class Spline:
+    """Quintic pieces through knots (t, position, velocity, acceleration), per axis; after
+    the last knot an exponential stop from its velocity with time constant ``stop`` s."""
+
+    # Boundary conditions on p(s T) = sum c_k s^k, s in [0, 1]: p, T v, T^2 a at both ends.
+    _M = np.array(
+        [
+            [1, 0, 0, 0, 0, 0],
+            [0, 1, 0, 0, 0, 0],
+            [0, 0, 2, 0, 0, 0],
+            [1, 1, 1, 1, 1, 1],
+            [0, 1, 2, 3, 4, 5],
+            [0, 0, 2, 6, 12, 20],
+        ],
+        dtype=np.float64,
+    )
+
+    def __init__(self, knots: list[Knot], stop: float = 0.5) -> None:
+        self.pieces = []
+        for (t0, p0, v0, a0), (t1, p1, v1, a1) in itertools.pairwise(knots):
+            T = t1 - t0
+            if T > 1e-6:
+                rhs = np.array([p0, v0 * T, a0 * T * T, p1, v1 * T, a1 * T * T])
+                self.pieces.append((t0, T, np.linalg.solve(self._M, rhs)))
+        self.t_end, self.p_end, self.v_end, _ = knots[-1]
+        self.stop = stop
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at time t."""
+        for t0, T, c in self.pieces:
+            if t < t0 + T:
+                s = max(0.0, (t - t0) / T)
+                p = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
+                v = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
+                a = 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
+                return p, v / T, a / (T * T)
+        e = math.exp(-(t - self.t_end) / self.stop)
+        v = self.v_end
+        return self.p_end + v * self.stop * (1 - e), v * e, -v / self.stop * e
+
+
+class HexrotorCascade:
+    """Cascaded PD control of the Firefly from its observations: the hexrotor reference.
+
+    Built as ``HexrotorCascade(env)``; ``reset()`` between episodes (a new episode is
+    also detected from the ``time`` block), ``act(obs)`` returns six rotor speeds.
+
+    Estimation (only the observation and ``nominal_model()`` are used):
+
+    - attitude: the gyro is integrated every step; a motion-capture attitude corrects
+      the estimate that was current ``mocap_latency`` ago, and the correction is carried
+      to now (a complementary filter with latency compensation);
+    - position and velocity: a steady-state Kalman filter (constant acceleration input:
+      the commanded thrust along the estimated body z, minus gravity) runs at the time
+      of the measurements and is predicted over the latency with the commands sent since;
+    - a frame that repeats the previous one exactly was lost: only the predictions run.
+
+    Control: ``a = a_ref + kp e_p + kd e_v + ki int(e_p) + g e_z`` (tilt limited to
+    ``max_tilt``), thrust ``T = m a . b_z``, desired attitude from ``a`` and the
+    reference heading; moments ``M = J (-k_R e_R - k_w omega) + omega x J omega`` with
+    the geometric attitude error ``e_R = vee(R_d' R - R' R_d) / 2``; rotor thrusts from
+    the allocation pseudo-inverse, the yaw moment scaled down first when a rotor would
+    saturate.
+
+    References: hover holds the target; go-to flies a quintic to the waypoint's position
+    and velocity at its time, then stops. Window tasks fly quintics to the window centre
+    at ``pass_time``, crossing the wall plane along +x at ``cruise_speed`` on a short
+    parabola (``swing_time``) whose acceleration rolls the rotor plane with the window
+    (``roll_through=False``: a level pass), then stop behind the wall. The acceleration
+    feedforward runs ``feedforward_lead`` s ahead to make up for the attitude loop's lag.
+    A changed target (the two-window switch) replans from the current estimate.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        *,
+        position_gains: tuple[float, float, float] = (16.0, 7.0, 8.0),
+        attitude_frequency: float = 14.0,
+        attitude_damping: float = 0.8,
+        yaw_frequency: float = 3.0,
+        max_tilt: float = 0.6,
+        cruise_speed: float = 1.5,
+        roll_through: bool = True,
+        swing_time: float = 0.4,
+        feedforward_lead: float = 0.06,
+        acceleration_noise: float = 2.0,
+        position_noise: float = 0.001,
+        attitude_correction: float = 0.3,
+    ) -> None:
+        u = env.unwrapped
+        if u.action_mode != "rotor_speed":
+            raise ValueError("HexrotorCascade commands rotor speeds: use action_mode='rotor_speed'")
+        self.model = m = u.nominal_model()
+        self.layout = layout = u.obs_layout
+        self.kp, self.kd, self.ki = position_gains
+        wn, z = attitude_frequency, attitude_damping
+        self.k_r = np.array([wn * wn, wn * wn, yaw_frequency**2])
+        self.k_w = np.array([2 * z * wn, 2 * z * wn, 2 * yaw_frequency])
+        self.max_tilt, self.cruise_speed = max_tilt, cruise_speed
+        self.roll_through, self.swing_time, self.lead = roll_through, swing_time, feedforward_lead
+        self.k_att = attitude_correction
+        self.dt = m.control_dt
+        self.J = np.array(m.inertia)
+        self.f_max = m.k_n * m.speed_limits[1] ** 2
+        self.g = np.array([0.0, 0.0, m.gravity])
+        self.lag = max(0, round(m.mocap_latency / self.dt))
+        self._slices = {b.name: b.slice for b in layout}
+        names = set(self._slices)
+        self.task = (
+            "hover"
+            if "target_position" in names
+            else "goto"
+            if "waypoint_position" in names
+            else "window"
+            if "window_position" in names
+            else None
+        )
+        if self.task is None:
+            raise ValueError(f"HexrotorCascade does not know the task of {type(u).__name__}")
+        # Task blocks follow the common head; a change in them means a new plan.
+        self._task_slice = slice(layout["time"].start + 1, layout.size)
+        # Steady-state Kalman gain of the per-axis (position, velocity) filter.
+        dt = self.dt
+        f = np.array([[1.0, dt], [0.0, 1.0]])
+        h = np.array([[1.0, 0.0]])
+        q = acceleration_noise**2 * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
+        r = np.array([[position_noise**2]])
+        p = solve_discrete_are(f.T, h.T, q, r)
+        self.gain = (p @ h.T / (h @ p @ h.T + r)).ravel()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the episode: estimator, integrator and plan restart on the next act."""
+        self._started = False
+        self._t_last = -math.inf
+
+    # -- estimation ---------------------------------------------------------------------
+    def _start(self, obs: np.ndarray) -> None:
+        s = self._slices
+        self.R = quat_matrix(obs[s["quat"]])
+        self.x = np.array(obs[s["position"]], dtype=np.float64)  # at the measurement time
+        self.v = np.zeros(3)
+        self._history: deque[np.ndarray] = deque([self.R.copy()], maxlen=self.lag + 1)
+        self._accel: deque[np.ndarray] = deque([np.zeros(3)] * (self.lag + 1), maxlen=self.lag + 1)
+        self._last_frame = np.array(obs[s["position"].start : s["quat"].stop])
+        self._integral = np.zeros(3)
+        self._yaw0 = quat_yaw(obs[s["quat"]])
+        self._task = None
+        self._started = True
+
+    def _estimate(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Current position and velocity estimates; updates the attitude estimate."""
+        s, dt = self._slices, self.dt
+        gyro = obs[s["gyro"]]
+        self.R = self.R @ so3_exp(gyro * dt)
+        self._history.append(self.R.copy())
+        frame = obs[s["position"].start : s["quat"].stop]
+        fresh = not np.array_equal(frame, self._last_frame)
+        self._last_frame = np.array(frame)
+        # The filter state belongs to the measurement time; predict it with the command
+        # that was acting then.
+        a_then = self._accel[0]
+        self.x = self.x + self.v * dt + 0.5 * a_then * dt * dt
+        self.v = self.v + a_then * dt
+        if fresh:
+            then = self._history[0]
+            err = so3_log(quat_matrix(obs[s["quat"]]) @ then.T)
+            self.R = so3_exp(self.k_att * err) @ self.R
+            innovation = obs[s["position"]] - self.x
+            self.x = self.x + self.gain[0] * innovation
+            self.v = self.v + self.gain[1] * innovation
+        p, v = self.x.copy(), self.v.copy()
+        for a in list(self._accel)[1:]:  # carry the estimate over the latency
+            p += v * dt + 0.5 * a * dt * dt
+            v += a * dt
+        return p, v
+
+    # -- references ---------------------------------------------------------------------
+    def _plan(self, obs: np.ndarray, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        s = self._slices
+        zero = np.zeros(3)
+        yaw0 = quat_yaw(obs[s["quat"]])
+        if self.task == "hover":
+            self.path = Spline([(t, obs[s["target_position"]].copy(), zero, zero)])
+            self.yaw = quat_yaw(obs[s["target_quat"]])
+        elif self.task == "goto":
+            t1 = max(float(obs[s["waypoint_time"]][0]), t + 0.3)
+            end = (t1, obs[s["waypoint_position"]].copy(), obs[s["waypoint_velocity"]].copy(), zero)
+            self.path = Spline([(t, p, v, zero), end])
+            self.yaw = quat_yaw(obs[s["waypoint_quat"]])
+        else:
+            self.path = Spline(self._window_knots(obs, t, p, v))
+            self.yaw = self._yaw0  # a disc-shaped vehicle: keep the heading it started with
+        self.yaw = yaw0 + (self.yaw - yaw0 + math.pi) % (2 * math.pi) - math.pi
+
+    def _window_knots(self, obs: np.ndarray, t: float, p: np.ndarray, v: np.ndarray) -> list[Knot]:
+        """Through the window centre at the pass time, along +x, on a parabola whose
+        acceleration tilts the rotor plane to the window's roll.
+
+        The acceleration is gravity's part along the window's long side: nothing moves the
+        vehicle along the short side, where its 0.2 m height leaves 0.1 m of room; it only
+        drifts along the long side, where the window has more.
+        """
+        s, zero = self._slices, np.zeros(3)
+        t_pass = max(float(obs[s["pass_time"]][0]), t + 1.0)
+        centre = obs[s["window_position"]].copy()
+        qw, qx = obs[s["window_quat"]][:2]
+        roll = 2 * math.atan2(qx, qw)
+        short = np.array([0.0, -math.sin(roll), math.cos(roll)])
+        g = self.model.gravity
+        a = g * (short[2] * short - [0.0, 0.0, 1.0]) if self.roll_through else zero
+        h = self.swing_time / 2
+        ahead = np.array([self.cruise_speed, 0.0, 0.0])
+        before = (t_pass - h, centre - ahead * h + a * h * h / 2, ahead - a * h, a)
+        after = (t_pass + h, centre + ahead * h + a * h * h / 2, ahead + a * h, a)
+        rest = after[1] + after[2] * 0.5
+        rest[2] = centre[2]  # the swing leaves downwards: stop at the window's height
+        knots = [(t, p, v, zero), before, after, (t_pass + h + 1.0, rest, zero, zero)]
+        return [k for k in knots if k[0] >= t]
+
+    # -- control ------------------------------------------------------------------------
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        s, m, dt = self._slices, self.model, self.dt
+        t = float(obs[s["time"]][0])
+        if not self._started or t < self._t_last:
+            self._start(obs)
+        self._t_last = t
+        p, v = self._estimate(obs)
+        task = obs[self._task_slice]
+        if self._task is None or not np.array_equal(task, self._task):
+            self._task = task.copy()
+            self._plan(obs, t, p, v)
+        p_ref, v_ref, _ = self.path(t)
+        a_ref = self.path(t + self.lead)[2]  # ahead by the attitude loop's lag
+
+        e_p, e_v = p_ref - p, v_ref - v
+        self._integral = np.clip(self._integral + e_p * dt, -0.5, 0.5)
+        a = a_ref + self.kp * e_p + self.kd * e_v + self.ki * self._integral + self.g
+        a[2] = max(a[2], 0.3 * m.gravity)
+        horizontal = math.hypot(a[0], a[1])
+        limit = a[2] * math.tan(self.max_tilt)
+        if horizontal > limit:
+            a[:2] *= limit / horizontal
+        R = self.R
+        z_d = a / math.sqrt(float(a @ a))
+        thrust = m.mass * float(a @ R[:, 2])
+        heading = np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
+        y_d = cross(z_d, heading)
+        y_d /= math.sqrt(float(y_d @ y_d))
+        R_d = np.column_stack([cross(y_d, z_d), y_d, z_d])
+        e = 0.5 * (R_d.T @ R - R.T @ R_d)
+        e_r = np.array([e[2, 1], e[0, 2], e[1, 0]])
+        e_r[2] = np.clip(e_r[2], -0.5, 0.5)  # yaw authority is small: ask for little
+        w = obs[s["gyro"]]
+        moments = self.J * (-self.k_r * e_r - self.k_w * w) + cross(w, self.J * w)
+
+        # Thrust, roll and pitch first; the yaw moment takes what the rotors have left.
+        pinv = m.allocation_pinv
+        f0 = pinv[:, :3] @ np.array([thrust, moments[0], moments[1]])
+        fz = pinv[:, 3] * moments[2]
+        room = np.where(fz > 0, self.f_max - f0, -f0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.abs(fz) > 1e-12, room / fz, np.inf)
+        scale = float(np.clip(ratio.min(initial=1.0), 0.0, 1.0))
+        f = np.clip(f0 + scale * fz, 0.0, self.f_max)
+        self._accel.append(R[:, 2] * (float(f.sum()) / m.mass) - self.g)
+        return np.sqrt(f / m.k_n)

@@ -1,0 +1,880 @@
+"""The ballbot Rezero of thesis Paper I: an upper body balancing on a ball on three omniwheels.
+
+The model is the two rigid bodies of the thesis model (eq. 3.6): the ball rolls on the
+floor (a MuJoCo free body whose contact has high sliding and torsional friction, so it
+does not slip in the nominal case, and a little rolling friction), the upper body sits
+on it on a ``ball`` joint at the ball centre. Each omniwheel is a ``motor`` on that
+joint: a wheel torque acts between body and ball along a fixed body-frame direction
+(see ``wheel_geometry``). The robot measures what Rezero measured: an IMU on the body
+and encoders on the wheels; an onboard estimator at the control rate turns them into
+tilt, heading and ball odometry.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from nocgym.envs.registration import Registration
+from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
+
+# -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
+BALL_RADIUS = 0.125  # m
+BALL_MASS = 2.65  # kg
+BALL_INERTIA = 0.4 * BALL_MASS * BALL_RADIUS**2  # kg m^2, solid sphere (0.0166)
+BODY_MASS = 18.66  # kg
+BODY_INERTIA = (1.80, 1.8037, 0.166703)  # kg m^2 about the body CoM
+# The ocs2 CoM also sits 3 mm off the axis; it is put on the axis so that upright is the
+# equilibrium of the nominal model.
+BODY_COM_HEIGHT = 0.1956  # m above the ball centre
+WHEEL_RADIUS = 0.064  # m, omniwheel
+WHEEL_ZENITH = math.radians(45.0)  # contact points 45 deg from the top of the ball
+WHEEL_AZIMUTHS = tuple(math.radians(a) for a in (0.0, 120.0, 240.0))  # body frame
+IMU_POSITION = (0.0, 0.0, 0.2)  # m, body frame (near the body CoM; Rezero's is unknown)
+GRAVITY = 9.81  # m/s^2
+
+# Motor torque limit at the wheel. No Rezero figure is published; this is the assumption
+# used everywhere (action bounds, profiles, nominal model): a maxon EC-4pole 30 at about
+# 0.25 N m peak (the EPOS 70/10 peak current) through a GP42C 26:1 two-stage planetary
+# gearhead with 81 % efficiency gives 0.25 * 26 * 0.81 = 5.3 N m, inside the gearhead's
+# intermittent rating (~9 N m). Three wheels at 5 N m give the ball torque for about
+# 3.7 m/s^2, in line with the published 3 m/s^2.
+WHEEL_TORQUE_LIMIT = 5.0  # N m
+
+# -- the simulation and the onboard software ----------------------------------------------
+PHYSICS_HZ = 1_000
+CONTROL_HZ = 200  # the rate of Rezero's trajectory controller (thesis Paper I)
+FALL_TILT = math.radians(30.0)  # beyond this lean the wheels cannot right the body
+TILT_FILTER_TIME = 1.0  # s, accelerometer correction time constant of the tilt filter
+FLOOR_FRICTION = (1.0, 0.05, 0.0005)  # sliding, torsional [m], rolling [m]
+CONTACT_SOLREF = (0.005, 1.0)  # s, stiff rubber-on-floor contact (0.03 mm sag)
+
+TASKS = ("balance", "goto", "joystick")
+DURATION = {"balance": 20.0, "goto": 10.0, "joystick": 30.0}  # s
+QUIET_END = 5.0  # s without pushes at the end of an episode, to get back to the goal
+
+
+def wheel_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contact normals, wheel axes and the wheel-torque map, all in the body frame.
+
+    Wheel i touches the ball at ``n_i = (sin z cos a_i, sin z sin a_i, cos z)`` (zenith z,
+    azimuth a_i) and rolls along the horizontal ``t_i = (-sin a_i, cos a_i, 0)``; its
+    axis is ``u_i = n_i x t_i``. A massless wheel driven with torque ``tau_i`` pushes the
+    ball at the contact with ``tau_i / r_w``, so the motor puts the torque
+    ``(r_b / r_w) tau_i u_i`` on the body and its opposite on the ball, both about the ball
+    centre. Columns of ``torque_map`` are ``(r_b / r_w) u_i``: body torque =
+    ``torque_map @ tau``. Rolling without slip between wheel and ball gives the wheel
+    speeds ``torque_map.T @ (w_body - w_ball)`` (body frame), so torque times wheel
+    speed is the motor power.
+    """
+    z, a = WHEEL_ZENITH, np.array(WHEEL_AZIMUTHS)
+    normals = np.stack([np.sin(z) * np.cos(a), np.sin(z) * np.sin(a), np.full(3, np.cos(z))], 1)
+    tangents = np.stack([-np.sin(a), np.cos(a), np.zeros(3)], 1)
+    axes = np.cross(normals, tangents)
+    return normals, axes, (BALL_RADIUS / WHEEL_RADIUS) * axes.T
+
+
+def build_mjcf() -> str:
+    """The MJCF of the ballbot: floor, ball, upper body, three wheel motors, IMU, goal."""
+    root = mjcf.RootElement(model="ballbot")
+    root.option.timestep = 1.0 / PHYSICS_HZ
+    root.option.gravity = [0, 0, -GRAVITY]
+    root.option.integrator = "implicitfast"
+    root.option.cone = "elliptic"
+    root.option.impratio = 10  # stiff friction: no creep of the resting ball
+    root.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
+    root.visual.map.znear = 0.01
+    root.asset.add(
+        "texture",
+        name="sky",
+        type="skybox",
+        builtin="gradient",
+        width=256,
+        height=256,
+        rgb1=[0.55, 0.7, 0.85],
+        rgb2=[0.95, 0.97, 1.0],
+    )
+    root.asset.add(
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width=512,
+        height=512,
+        rgb1=[0.6, 0.62, 0.66],
+        rgb2=[0.45, 0.47, 0.52],
+    )
+    root.asset.add("material", name="grid", texture="grid", texrepeat=[8, 8])
+    root.asset.add(
+        "texture",
+        name="ball",
+        type="cube",
+        builtin="checker",
+        width=128,
+        height=128,
+        rgb1=[0.9, 0.15, 0.1],
+        rgb2=[0.95, 0.95, 0.95],
+    )
+    root.asset.add("material", name="ball", texture="ball")
+    world = root.worldbody
+    world.add("light", name="top", pos=[0, 0, 5], dir=[0, 0, -1], cutoff=60, diffuse=[0.6] * 3)
+    world.add(
+        "geom",
+        name="floor",
+        type="plane",
+        size=[4, 4, 0.1],
+        material="grid",
+        friction=list(FLOOR_FRICTION),
+        solref=list(CONTACT_SOLREF),
+        condim=6,
+    )
+    # Sees the robot and every GoTo goal (within 1.5 m of the start).
+    # Looks down 30 deg from the -y side; the env moves it to frame the robot and the goal.
+    world.add(
+        "camera", name="overview", pos=[0, -2.4, 1.6], xyaxes=[1, 0, 0, 0, 0.5, 0.866], fovy=45
+    )
+    world.add(
+        "geom",
+        name="start",
+        type="cylinder",
+        size=[0.05, 0.001],
+        pos=[0, 0, 0.001],
+        rgba=[0.2, 0.2, 0.2, 0.6],
+        contype=0,
+        conaffinity=0,
+    )
+
+    ball = world.add("body", name="ball", pos=[0, 0, BALL_RADIUS])
+    ball.add("freejoint", name="ball")
+    ball.add(
+        "geom",
+        name="ball",
+        type="sphere",
+        size=[BALL_RADIUS],
+        mass=BALL_MASS,
+        material="ball",
+        friction=list(FLOOR_FRICTION),
+        solref=list(CONTACT_SOLREF),
+        condim=6,
+    )
+    body = ball.add("body", name="body")
+    body.add("joint", name="tilt", type="ball")
+    body.add(
+        "inertial", pos=[0, 0, BODY_COM_HEIGHT], mass=BODY_MASS, diaginertia=list(BODY_INERTIA)
+    )
+    visual = {"contype": 0, "conaffinity": 0, "mass": 0, "group": 1}
+    grey, dark = [0.55, 0.57, 0.6, 1], [0.15, 0.15, 0.18, 1]
+    normals, axes, _ = wheel_geometry()
+    for i, (n, u, a) in enumerate(zip(normals, axes, WHEEL_AZIMUTHS, strict=True)):
+        centre = (BALL_RADIUS + WHEEL_RADIUS) * n
+        body.add(
+            "geom",
+            name=f"wheel{i + 1}",
+            type="cylinder",
+            size=[WHEEL_RADIUS, 0.012],
+            fromto=[*(centre - 0.012 * u), *(centre + 0.012 * u)],
+            rgba=dark,
+            **visual,
+        )
+        body.add(
+            "geom",
+            name=f"strut{i + 1}",
+            type="capsule",
+            size=[0.012],
+            fromto=[*centre, 0.15 * math.cos(a), 0.15 * math.sin(a), 0.24],
+            rgba=grey,
+            **visual,
+        )
+    blue, white, orange = [0.25, 0.35, 0.6, 1], [0.9, 0.9, 0.92, 1], [0.95, 0.6, 0.1, 1]
+    for name, kind, size, pos, rgba in (
+        ("deck", "cylinder", [0.18, 0.015], [0, 0, 0.24], grey),
+        ("tower", "cylinder", [0.07, 0.22], [0, 0, 0.47], blue),
+        ("head", "sphere", [0.1], [0, 0, 0.72], white),
+        ("nose", "box", [0.04, 0.02, 0.02], [0.1, 0, 0.72], orange),  # shows the heading
+    ):
+        body.add("geom", name=name, type=kind, size=size, pos=pos, rgba=rgba, **visual)
+    body.add("site", name="imu", pos=list(IMU_POSITION), size=[0.01])
+    body.add(
+        "camera", name="follow", mode="trackcom", pos=[0, -2.2, 1.2], xyaxes=[1, 0, 0, 0, 0.5, 0.87]
+    )
+
+    goal = world.add("body", name="goal", mocap=True, pos=[0, 0, 0])
+    marker = {"contype": 0, "conaffinity": 0, "group": 2}
+    green, dark_green = [0.1, 0.75, 0.25, 0.45], [0.05, 0.45, 0.15, 0.9]
+    # The success disc (resized to goal_radius by the env), a heading arrow and a flag.
+    for name, kind, size, fromto, rgba in (
+        ("goal", "cylinder", [0.2], [0, 0, 0, 0, 0, 0.004], green),
+        ("goal_heading", "capsule", [0.02], [0, 0, 0.02, 0.4, 0, 0.02], dark_green),
+        ("goal_flag", "capsule", [0.01], [0, 0, 0, 0, 0, 0.6], dark_green),
+    ):
+        goal.add("geom", name=name, type=kind, size=size, fromto=fromto, rgba=rgba, **marker)
+
+    # Drawn at the body CoM while a push acts, pointing where it pushes.
+    push = world.add("body", name="push", mocap=True, pos=[0, 0, -1])
+    red = [0.9, 0.1, 0.1, 0.9]
+    push.add(
+        "geom",
+        name="push",
+        type="capsule",
+        size=[0.02],
+        fromto=[-0.5, 0, 0, -0.15, 0, 0],
+        rgba=red,
+        **marker,
+    )
+    push.add(
+        "geom", name="push_head", type="sphere", size=[0.05], pos=[-0.15, 0, 0], rgba=red, **marker
+    )
+
+    _, _, torque_map = wheel_geometry()
+    for i in range(3):
+        root.actuator.add("motor", name=f"wheel{i + 1}", joint="tilt", gear=list(torque_map[:, i]))
+    root.sensor.add("gyro", name="gyro", site="imu")
+    root.sensor.add("accelerometer", name="accel", site="imu")
+    for i in range(3):
+        root.sensor.add("actuatorvel", name=f"wheel{i + 1}_speed", actuator=f"wheel{i + 1}")
+    return root.to_xml_string()
+
+
+@dataclass(frozen=True)
+class BallbotNominalModel:
+    """Spec sheet of the ballbot: what a controller needs to build the model of eq. 3.6.
+
+    Frames: world z up, the body frame at the ball centre with z along the body axis.
+    ``torque_map`` (3x3, body frame) maps wheel torques [N m] to the torque on the body
+    about the ball centre; the ball gets its opposite. Wheel speeds [rad/s] are
+    ``torque_map.T @ (w_body - w_ball)``. ``mjcf`` is the nominal model (the one the env
+    simulates, before randomization), for linearizing with MuJoCo.
+    """
+
+    ball_radius: float  # m
+    ball_mass: float  # kg
+    ball_inertia: float  # kg m^2, about any axis through the centre
+    body_mass: float  # kg
+    body_inertia: tuple[float, float, float]  # kg m^2, principal, about the body CoM
+    body_com_height: float  # m, above the ball centre along the body axis
+    wheel_radius: float  # m
+    wheel_zenith: float  # rad, of the wheel contact points on the ball
+    wheel_azimuths: tuple[float, float, float]  # rad, body frame
+    wheel_axes: tuple[tuple[float, float, float], ...]  # unit vectors u_i, body frame
+    torque_map: tuple[tuple[float, float, float], ...]  # rows of the 3x3 map
+    torque_limit: float  # N m per wheel
+    imu_position: tuple[float, float, float]  # m, body frame
+    gravity: float  # m/s^2
+    physics_dt: float  # s
+    control_dt: float  # s
+    action_mode: str
+    actuator: dict[str, Any]  # the profile's wheel torque loop: type, tau, delay [s]
+    tilt_filter_time: float  # s, accelerometer time constant of the onboard tilt filter
+    fall_tilt: float  # rad, lean at which an episode ends
+    mjcf: str = field(repr=False)
+
+
+class OnboardEstimator:
+    """The robot's estimator at the control rate: tilt filter and wheel odometry.
+
+    Tilt filter: the attitude quaternion integrates the gyro; the accelerometer's
+    vertical pulls the estimated one toward it with time constant ``filter_time``
+    (a complementary filter: ``(f / |f|) x up_est / filter_time`` is added to the rate,
+    with ``f`` the specific force less the odometry's acceleration). Odometry:
+    ``w_ball = gyro - torque_map.T^-1 @ wheel_speed`` (body frame), turned into the world
+    by the estimated attitude; no slip gives the ball velocity ``r_b (w_y, -w_x)``,
+    integrated by the trapezoid rule. Scalar code: a few dozen operations per step.
+    """
+
+    def __init__(self, dt: float, filter_time: float, torque_map: np.ndarray) -> None:
+        self.dt, self.gain = dt, 1.0 / filter_time
+        self._rel = np.linalg.inv(np.asarray(torque_map).T).ravel().tolist()
+        self.quat = (1.0, 0.0, 0.0, 0.0)  # (w, x, y, z), body to world
+        self.position = [0.0, 0.0]  # m, world (start) frame
+        self.velocity = [0.0, 0.0]  # m/s
+
+    def start(self, gyro: list[float], accel: list[float], wheel: list[float]) -> None:
+        """Initial attitude from the accelerometer (yaw 0), position at the origin."""
+        ax, ay, az = accel
+        roll, pitch = math.atan2(ay, az), math.atan2(-ax, math.hypot(ay, az))
+        cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+        cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+        self.quat = (cr * cp, sr * cp, cr * sp, -sr * sp)
+        self.position = [0.0, 0.0]
+        self.velocity = list(self._ball_velocity(gyro, wheel))
+
+    def update(self, gyro: list[float], accel: list[float], wheel: list[float]) -> None:
+        """One control period with the newest gyro, accelerometer and wheel speeds."""
+        gx, gy, gz = gyro
+        ax, ay, az = accel
+        w, x, y, z = self.quat
+        vx, vy = self._ball_velocity(gyro, wheel)
+        # The accelerometer also feels the robot's acceleration: take the odometry's out
+        # (turned into the body frame) so that driving does not tilt the estimate.
+        dvx, dvy = (vx - self.velocity[0]) / self.dt, (vy - self.velocity[1]) / self.dt
+        ax -= (1 - 2 * (y * y + z * z)) * dvx + 2 * (x * y + w * z) * dvy
+        ay -= 2 * (x * y - w * z) * dvx + (1 - 2 * (x * x + z * z)) * dvy
+        az -= 2 * (x * z + w * y) * dvx + 2 * (y * z - w * x) * dvy
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        if norm > 0:
+            # The estimated "up" in the body frame is the third row of R(q).
+            ux, uy, uz = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+            k = self.gain / norm
+            gx += k * (ay * uz - az * uy)
+            gy += k * (az * ux - ax * uz)
+            gz += k * (ax * uy - ay * ux)
+        rate = math.sqrt(gx * gx + gy * gy + gz * gz)
+        if rate > 0:
+            half = 0.5 * rate * self.dt
+            s = math.sin(half) / rate
+            c, bx, by, bz = math.cos(half), s * gx, s * gy, s * gz
+            w, x, y, z = (
+                w * c - x * bx - y * by - z * bz,
+                w * bx + x * c + y * bz - z * by,
+                w * by - x * bz + y * c + z * bx,
+                w * bz + x * by - y * bx + z * c,
+            )
+            n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+            self.quat = (w * n, x * n, y * n, z * n)
+        h = 0.5 * self.dt
+        self.position[0] += h * (vx + self.velocity[0])
+        self.position[1] += h * (vy + self.velocity[1])
+        self.velocity = [vx, vy]
+
+    def _ball_velocity(self, gyro: list[float], wheel: list[float]) -> tuple[float, float]:
+        m = self._rel
+        w1, w2, w3 = wheel
+        bx = gyro[0] - (m[0] * w1 + m[1] * w2 + m[2] * w3)
+        by = gyro[1] - (m[3] * w1 + m[4] * w2 + m[5] * w3)
+        bz = gyro[2] - (m[6] * w1 + m[7] * w2 + m[8] * w3)
+        # The world x and y components of R(q) @ w_ball.
+        w, x, y, z = self.quat
+        wx = (1 - 2 * (y * y + z * z)) * bx + 2 * (x * y - w * z) * by + 2 * (x * z + w * y) * bz
+        wy = 2 * (x * y + w * z) * bx + (1 - 2 * (x * x + z * z)) * by + 2 * (y * z - w * x) * bz
+        return BALL_RADIUS * wy, -BALL_RADIUS * wx
+
+    def attitude(self) -> tuple[float, float, float]:
+        """Estimated roll, pitch, yaw [rad] (Z-Y-X Euler angles)."""
+        return _quat_to_euler(self.quat)
+
+
+class BallbotEnv(RobotEnv):
+    """Balance, go to a goal or follow a joystick with the ballbot Rezero (thesis Paper I).
+
+    ## Description
+    Rezero balances its 18.7 kg upper body on a 0.25 m ball, which it turns with three
+    omniwheels (zenith 45 deg, azimuths 0/120/240 deg, radius 0.064 m). The model is the
+    two rigid bodies of eq. 3.6: body on a ball joint at the ball centre, ball rolling on
+    the floor without slip (sliding friction 1, torsional 0.05 m, rolling 0.0005 m, so
+    the resting ball needs about 0.1 N m to start rolling). ``task`` selects:
+
+    | task | goal | duration | success at the end |
+    |---|---|---|---|
+    | ``balance`` | stay at the start under pushes | 20 s | no fall, within 0.2 m |
+    | ``goto`` | a pose 0.5-1.5 m away, any yaw | 10 s | no fall, within 0.1 m, 0.15 rad |
+    | ``joystick`` | follow a moving goal under pushes | 30 s | no fall, RMSE <= 0.4 m |
+
+    ``Ballbot-Balance-v0`` is the thesis's fixed go-to task under disturbance (the robot
+    holds its start against pushes), ``Ballbot-Joystick-v0`` its varying go-to task (an
+    operator moves the goal with ramps and steps while the robot is pushed),
+    ``Ballbot-GoTo-v0`` the undisturbed go-to. Pushes come from the profile (``nominal``:
+    20-60 N horizontal at the body CoM for 0.1 s, every 3-6 s from t = 2 s); none are
+    scheduled in the last 5 s of an episode, and ``pushes=False`` removes them (GoTo).
+
+    ## Action space
+    | mode | shape | meaning | unit | bounds |
+    |---|---|---|---|---|
+    | ``torque`` | (3,) | wheel torque commands to the motor controllers | N m | +-5 |
+
+    Wheel torques act between body and ball (``wheel_geometry``): the body gets
+    ``torque_map @ tau`` about the ball centre, the ball its opposite. Equal positive
+    torques on all wheels turn the body counter-clockwise (about +z); the ball torque
+    ``T`` about +y (rolling toward +x) takes ``tau = -torque_map^-1 @ (0, T, 0)``.
+
+    ## Observation space
+    | block | size | unit | frame | description |
+    |---|---|---|---|---|
+    | ``attitude`` | 3 | rad | world | estimated roll, pitch, yaw (Z-Y-X Euler angles) |
+    | ``gyro`` | 3 | rad/s | body | IMU angular rate |
+    | ``accel`` | 3 | m/s^2 | body | IMU specific force (+9.81 along z at rest) |
+    | ``wheel_speed`` | 3 | rad/s | wheel | encoder speeds: counts per control period |
+    | ``ball_position`` | 2 | m | world | wheel odometry: ball centre x, y |
+    | ``ball_velocity`` | 2 | m/s | world | wheel odometry: ball centre velocity |
+    | ``goal`` | 3 | m, m, rad | world | goal x, y, yaw |
+    | ``goal_velocity`` | 3 | m/s, m/s, rad/s | world | goal rate (the joystick command) |
+
+    The world frame is the start frame: the ball starts at the origin, the body heading
+    along +x. The thesis state (eq. 3.6) follows: body angles and rates from
+    ``attitude`` and ``gyro``, ball angles ``phi_x = -y / r_b`` and ``phi_y = x / r_b``.
+    The last four blocks are computed by the robot's software at 200 Hz
+    (``OnboardEstimator``):
+
+    - tilt filter: the attitude quaternion integrates the gyro; the accelerometer's
+      vertical, with the odometry's acceleration taken out, pulls it with time constant
+      ``tilt_filter_time`` (1 s). It starts from the first accelerometer sample with yaw
+      0; yaw is the integrated gyro and drifts with its bias; accelerometer bias tilts
+      the estimate (and so the robot's rest position), as on the real robot;
+    - odometry: the wheel speeds give the ball's rotation relative to the body, the gyro
+      adds the body's, the attitude turns it into the world and rolling without slip
+      gives the ball velocity ``r_b (w_y, -w_x)``, integrated into the position.
+
+    ## Rewards
+    ``reward = reward_alive + reward_position + reward_yaw + reward_tilt + reward_effort``,
+    each a rate per second of simulated time (multiplied by ``dt``): ``reward_alive =
+    alive_weight`` while upright, ``reward_position = -position_weight * |p - g|^2``
+    [m^2], ``reward_yaw = -yaw_weight * wrap(yaw - yaw_goal)^2``, ``reward_tilt =
+    -tilt_weight * tilt^2`` [rad^2] and ``reward_effort = -effort_weight *
+    sum((tau / 5 N m)^2)``, from the true state and the torques the motors delivered.
+
+    ## Metrics (``info``)
+    Every step: ``position_error`` [m] and ``yaw_error`` [rad] to the goal, ``tilt``
+    [rad], true values. On the last step of an episode (a fall or the end of its
+    duration): ``success``, ``failure_reason`` (``""``, ``"fell"``, ``"far_from_goal"``,
+    ``"timeout"`` for a GoTo goal never reached, or ``"diverged"``), ``falls`` (0 or 1),
+    ``tracking_rmse`` [m], ``final_position_error`` [m], ``final_yaw_error`` [rad],
+    ``max_tilt`` [rad], ``energy`` [J] (mechanical work of the wheels,
+    ``int sum |tau_i wheel_speed_i| dt``) and ``episode_time`` [s].
+
+    ## Starting state
+    Ball at rest at the origin, body upright with a random tilt of up to
+    ``initial_tilt`` (1 deg) about x and y, heading +x.
+
+    ## Episode end
+    Terminates when the true tilt exceeds 30 deg (``fell``) or the simulation diverges;
+    truncates at the task's duration (also its ``max_episode_steps``).
+
+    ## Timing
+    Physics and hardware models at 1 kHz, policy and onboard estimator at 200 Hz
+    (``dt = 0.005``), the rate of Rezero's trajectory controller.
+
+    ## Profiles
+    ``ideal`` (no motor dynamics, exact sensors, no pushes), ``nominal`` (wheel torque
+    loop first order 2 ms plus 1 ms CAN delay, 5 N m; ADIS16448-class IMU at 200 Hz with
+    bias random walk and a residual turn-on bias; 53,248-count wheel encoders; pushes
+    20-60 N), ``harsh`` (5 ms torque loop, 2-5 ms delays, 3x IMU noise and bias, 4x
+    coarser encoders, measurement delays, +-10 % mass and +-15 % inertia, 0.6-1x
+    friction, pushes 30-80 N).
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | ``task`` | ``"balance"`` | ``balance``, ``goto`` or ``joystick`` |
+    | ``profile`` | ``"nominal"`` | hardware preset name, table or ``HardwareProfile`` |
+    | ``action_mode`` | ``"torque"`` | the only mode: wheel torques |
+    | ``duration`` | per task | episode length [s] |
+    | ``pushes`` | ``True`` | keep the profile's pushes (GoTo registers ``False``) |
+    | ``goal_radius`` | 0.2 (GoTo 0.1) | success radius [m] |
+    | ``yaw_tolerance`` | 0.15 | GoTo success yaw error [rad] |
+    | ``tracking_tolerance`` | 0.4 | Joystick success tracking RMSE [m] |
+    | ``goal_distance`` | ``(0.5, 1.5)`` | GoTo goal distance range [m] |
+    | ``joystick_speed`` | ``(0.5, 0.6)`` | Joystick top goal speed [m/s] and yaw rate [rad/s] |
+    | ``initial_tilt`` | 0.0175 | largest initial tilt per axis [rad] |
+    | ``tilt_filter_time`` | 1.0 | tilt filter time constant [s] |
+    | ``alive_weight`` | 1.0 | weight of the alive term |
+    | ``position_weight`` | 1.0 | weight of the position term |
+    | ``yaw_weight`` | 0.1 | weight of the yaw term |
+    | ``tilt_weight`` | 1.0 | weight of the tilt term |
+    | ``effort_weight`` | 0.01 | weight of the effort term |
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` for frames of ``camera`` |
+    | ``camera`` | ``"overview"`` | ``overview`` (frames robot and goal) or ``follow`` |
+
+    ## Version history
+    - v0: initial release.
+    """
+
+    robot = "ballbot"
+    action_modes = ("torque",)
+
+    def __init__(
+        self,
+        task: str = "balance",
+        profile: str | dict[str, Any] | HardwareProfile = "nominal",
+        action_mode: str = "torque",
+        duration: float | None = None,
+        pushes: bool = True,
+        goal_radius: float | None = None,
+        yaw_tolerance: float = 0.15,
+        tracking_tolerance: float = 0.4,
+        goal_distance: tuple[float, float] = (0.5, 1.5),
+        joystick_speed: tuple[float, float] = (0.5, 0.6),
+        initial_tilt: float = math.radians(1.0),
+        tilt_filter_time: float = TILT_FILTER_TIME,
+        alive_weight: float = 1.0,
+        position_weight: float = 1.0,
+        yaw_weight: float = 0.1,
+        tilt_weight: float = 1.0,
+        effort_weight: float = 0.01,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "overview",
+    ) -> None:
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; use one of {TASKS}")
+        duration = DURATION[task] if duration is None else float(duration)
+        if not duration > 0:
+            raise ValueError(f"duration must be > 0 s, got {duration!r}")
+        if goal_radius is None:
+            goal_radius = 0.1 if task == "goto" else 0.2
+        if not goal_radius > 0:
+            raise ValueError(f"goal_radius must be > 0 m, got {goal_radius!r}")
+        if not 0 < goal_distance[0] <= goal_distance[1]:
+            raise ValueError(f"goal_distance must be 0 < min <= max m, got {goal_distance!r}")
+        if not tilt_filter_time > 0:
+            raise ValueError(f"tilt_filter_time must be > 0 s, got {tilt_filter_time!r}")
+        if not 0 <= initial_tilt < FALL_TILT:
+            raise ValueError(f"initial_tilt must be in [0, {FALL_TILT:.3f}) rad")
+        self.task = task
+        self.duration = duration
+        self.goal_radius, self.yaw_tolerance = float(goal_radius), float(yaw_tolerance)
+        self.tracking_tolerance = float(tracking_tolerance)
+        self.goal_distance = (float(goal_distance[0]), float(goal_distance[1]))
+        self.joystick_speed = (float(joystick_speed[0]), float(joystick_speed[1]))
+        self.initial_tilt = float(initial_tilt)
+        self.tilt_filter_time = float(tilt_filter_time)
+        self.weights = {
+            "alive": alive_weight,
+            "position": position_weight,
+            "yaw": yaw_weight,
+            "tilt": tilt_weight,
+            "effort": effort_weight,
+        }
+        # Pushes stop QUIET_END s before the end so the robot can return to its goal.
+        self.episode_seconds = max(0.0, duration - QUIET_END)
+        hardware = load_presets(self.robot).resolve(profile)
+        if not pushes:
+            hardware = replace(hardware, pushes=())
+        self.obs_layout = ObsLayout(
+            [
+                ("attitude", 3, "rad", "world", "estimated roll, pitch, yaw (Z-Y-X)"),
+                ("gyro", 3, "rad/s", "body", "IMU angular rate"),
+                ("accel", 3, "m/s^2", "body", "IMU specific force"),
+                ("wheel_speed", 3, "rad/s", "wheel", "encoder wheel speeds"),
+                ("ball_position", 2, "m", "world", "odometry: ball centre x, y"),
+                ("ball_velocity", 2, "m/s", "world", "odometry: ball centre velocity"),
+                ("goal", 3, "m, m, rad", "world", "goal x, y, yaw"),
+                ("goal_velocity", 3, "m/s, m/s, rad/s", "world", "goal rate"),
+            ]
+        )
+        self.xml = build_mjcf()
+        limit = np.full(3, WHEEL_TORQUE_LIMIT)
+        super().__init__(
+            self.xml,
+            physics_dt=1.0 / PHYSICS_HZ,
+            control_dt=1.0 / CONTROL_HZ,
+            actuation=[Actuation(f"wheel{i + 1}", joint="tilt") for i in range(3)],
+            action_mode=action_mode,
+            action_low=-limit,
+            action_high=limit,
+            profile=hardware,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera=camera,
+        )
+        self._episode_steps = round(duration / self.dt)
+        L = self.obs_layout
+        self._obs = np.zeros(L.size)
+        self.observe_channels(
+            self._obs,
+            {
+                "gyro": [f"gyro[{i}]" for i in range(3)],
+                "accel": [f"accel[{i}]" for i in range(3)],
+                "wheel_speed": [f"wheel{i + 1}_speed" for i in range(3)],
+            },
+        )
+        self._gyro, self._accel = self._obs[L["gyro"].slice], self._obs[L["accel"].slice]
+        self._wheel = self._obs[L["wheel_speed"].slice]
+        # Estimates and task inputs fill the blocks from ball_position to the end.
+        self._att, self._tail = L["attitude"].slice, slice(L["ball_position"].start, L.size)
+        _, _, torque_map = wheel_geometry()
+        self.estimator = OnboardEstimator(self.dt, tilt_filter_time, torque_map)
+        # Views into mjData, taken once: attribute access builds a new view each time.
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel
+        self._body = self.model.body("body").id
+        self._camera = self.model.camera("overview").id
+        self._body_quat = self.data.xquat[self._body]
+        self._mocap = self.data.mocap_pos
+        self._mocap_quat = self.data.mocap_quat
+        self._wheel_true = self.data.actuator_velocity
+        self._rest_height = self._settled_height()
+        self.model.geom_size[self.model.geom("goal").id, 0] = self.goal_radius  # success region
+        self._goal = [0.0, 0.0, 0.0]  # x [m], y [m], yaw [rad], world (start) frame
+        self._goal_vel = [0.0, 0.0, 0.0]
+        self._last = (0.0, 0.0, 0.0)
+        self._fresh = True
+
+    # -- task ---------------------------------------------------------------------------
+    def _settled_height(self) -> float:
+        """Ball centre height at rest on the soft floor contact (upright is an equilibrium)."""
+        m = mujoco.MjModel.from_xml_string(self.xml)
+        d = mujoco.MjData(m)
+        mujoco.mj_step(m, d, nstep=300)
+        return float(d.qpos[2])
+
+    def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
+        q = self._qpos
+        q[2] = self._rest_height
+        tilt = rng.uniform(-self.initial_tilt, self.initial_tilt, size=2)
+        half = 0.5 * np.linalg.norm(tilt)
+        axis = tilt / (2 * half) if half > 0 else np.zeros(2)
+        q[7:11] = [math.cos(half), math.sin(half) * axis[0], math.sin(half) * axis[1], 0.0]
+        self._goal, self._goal_vel = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        if self.task == "goto":
+            r = rng.uniform(*self.goal_distance)
+            angle = rng.uniform(-math.pi, math.pi)
+            self._goal = [r * math.cos(angle), r * math.sin(angle), rng.uniform(-math.pi, math.pi)]
+        elif self.task == "joystick":
+            self._joystick = _joystick_schedule(rng, self.duration, *self.joystick_speed)
+            self._segment = 0
+            self._move_goal(0.0)
+        if "goal" in options:  # a fixed goal (x, y, yaw), for experiments
+            self._goal = [float(v) for v in options["goal"]]
+        self._show_goal()
+        self._fresh = True
+        self._metrics = {"sq_error": 0.0, "energy": 0.0, "max_tilt": 0.0, "steps": 0}
+        self._reached = False
+
+    def _before_physics(self) -> None:
+        if self.task == "joystick":
+            # The goal at the time of the next observation, the end of this step.
+            self._move_goal((self._steps + self.decimation) * self.physics_dt)
+            self._show_goal()
+
+    def _move_goal(self, t: float) -> None:
+        starts, poses, rates = self._joystick
+        while self._segment + 1 < len(starts) and starts[self._segment + 1] <= t:
+            self._segment += 1
+        k = self._segment
+        (x, y, yaw), rate, dt = poses[k], rates[k], t - starts[k]
+        self._goal = [x + rate[0] * dt, y + rate[1] * dt, _wrap(yaw + rate[2] * dt)]
+        self._goal_vel = list(rate)
+
+    def _before_render(self) -> None:
+        # The camera and the push arrow are placed for the frame only, so stepping pays
+        # nothing for them.
+        x, y = self._qpos[:2].tolist()
+        gx, gy, _ = self._goal
+        spread = math.hypot(x - gx, y - gy)
+        dist = 2.6 + 1.1 * spread
+        cam = self.model.cam_pos[self._camera]
+        cam[:] = (0.5 * (x + gx), 0.5 * (y + gy) - 0.866 * dist, 0.3 + 0.5 * dist)
+        pos, quat = self._mocap[1], self._mocap_quat[1]
+        pos[:] = (0.0, 0.0, -1.0)
+        t = self.time
+        for start, end, _, wrench in self.pushes:
+            if start <= t < end:
+                pos[:] = self.data.xipos[self._body]
+                half = 0.5 * math.atan2(wrench[1], wrench[0])
+                quat[:] = (math.cos(half), 0.0, 0.0, math.sin(half))
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+
+    def _show_goal(self) -> None:
+        x, y, yaw = self._goal
+        self._mocap[0, :2] = (x, y)
+        self._mocap_quat[0] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+
+    # -- observation ----------------------------------------------------------------------
+    def _observation(self) -> np.ndarray:
+        gyro, accel, wheel = self._gyro.tolist(), self._accel.tolist(), self._wheel.tolist()
+        est = self.estimator
+        if self._fresh:
+            est.start(gyro, accel, wheel)
+            self._fresh = False
+        else:
+            est.update(gyro, accel, wheel)
+        obs = self._obs
+        obs[self._att] = est.attitude()
+        obs[self._tail] = (*est.position, *est.velocity, *self._goal, *self._goal_vel)
+        return obs.copy()
+
+    # -- rewards, metrics, episode end ----------------------------------------------------
+    def _errors(self) -> tuple[float, float, float]:
+        """True position error [m], yaw error [rad] and tilt [rad]."""
+        x0, y0 = self._qpos[:2].tolist()
+        w, x, y, z = self._body_quat.tolist()
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y))))
+        gx, gy, gyaw = self._goal
+        return math.hypot(x0 - gx, y0 - gy), _wrap(yaw - gyaw), tilt
+
+    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
+        pos_err, yaw_err, tilt = self._errors()
+        t1, t2, t3 = self.applied[-1].tolist()
+        s1, s2, s3 = self._wheel_true.tolist()
+        dt, w = self.dt, self.weights
+        m = self._metrics
+        m["sq_error"] += pos_err * pos_err
+        m["energy"] += (abs(t1 * s1) + abs(t2 * s2) + abs(t3 * s3)) * dt
+        m["max_tilt"] = max(m["max_tilt"], tilt)
+        m["steps"] += 1
+        self._last = (pos_err, yaw_err, tilt)
+        effort = (t1 * t1 + t2 * t2 + t3 * t3) / WHEEL_TORQUE_LIMIT**2
+        return {
+            "reward_alive": w["alive"] * dt if tilt <= FALL_TILT else 0.0,
+            "reward_position": -w["position"] * pos_err * pos_err * dt,
+            "reward_yaw": -w["yaw"] * yaw_err * yaw_err * dt,
+            "reward_tilt": -w["tilt"] * tilt * tilt * dt,
+            "reward_effort": -w["effort"] * effort * dt,
+        }
+
+    def _terminated(self) -> bool:
+        return self._last[2] > FALL_TILT
+
+    def _truncated(self) -> bool:
+        return self._steps >= self._episode_steps * self.decimation
+
+    def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
+        pos_err, yaw_err, tilt = self._last
+        info["position_error"], info["yaw_error"], info["tilt"] = pos_err, yaw_err, tilt
+        if self.task == "goto" and not self._reached:
+            self._reached = pos_err <= self.goal_radius and abs(yaw_err) <= self.yaw_tolerance
+        if terminated or truncated:
+            info.update(self._summary(terminated, info.get("diverged", False)))
+
+    def _summary(self, terminated: bool, diverged: bool) -> dict[str, Any]:
+        """The episode's metrics and verdict, for its last step."""
+        pos_err, yaw_err, _ = self._last
+        m = self._metrics
+        rmse = math.sqrt(m["sq_error"] / max(1, m["steps"]))
+        fell = terminated and not diverged
+        if diverged:
+            reason = "diverged"
+        elif fell:
+            reason = "fell"
+        elif self.task == "goto":
+            ok = pos_err <= self.goal_radius and abs(yaw_err) <= self.yaw_tolerance
+            reason = "" if ok else ("far_from_goal" if self._reached else "timeout")
+        elif self.task == "joystick":
+            reason = "" if rmse <= self.tracking_tolerance else "far_from_goal"
+        else:
+            reason = "" if pos_err <= self.goal_radius else "far_from_goal"
+        return {
+            "success": reason == "",
+            "failure_reason": reason,
+            "falls": int(fell),
+            "tracking_rmse": rmse,
+            "final_position_error": pos_err,
+            "final_yaw_error": yaw_err,
+            "max_tilt": m["max_tilt"],
+            "energy": m["energy"],
+            "episode_time": self._steps * self.physics_dt,
+        }
+
+    def _true_state(self) -> dict[str, Any]:
+        x, y = self._qpos[:2].tolist()
+        vx, vy = self._qvel[:2].tolist()
+        return {
+            "ball_position": (x, y),
+            "ball_velocity": (vx, vy),
+            "body_quat": tuple(self._body_quat.tolist()),
+            "wheel_speed": tuple(self._wheel_true.tolist()),
+            "goal": tuple(self._goal),
+        }
+
+    def nominal_model(self) -> BallbotNominalModel:
+        _, axes, torque_map = wheel_geometry()
+        act = self.profile.actuator("wheel1")
+        return BallbotNominalModel(
+            ball_radius=BALL_RADIUS,
+            ball_mass=BALL_MASS,
+            ball_inertia=BALL_INERTIA,
+            body_mass=BODY_MASS,
+            body_inertia=BODY_INERTIA,
+            body_com_height=BODY_COM_HEIGHT,
+            wheel_radius=WHEEL_RADIUS,
+            wheel_zenith=WHEEL_ZENITH,
+            wheel_azimuths=WHEEL_AZIMUTHS,
+            wheel_axes=tuple(tuple(r) for r in axes.tolist()),
+            torque_map=tuple(tuple(r) for r in torque_map.tolist()),
+            torque_limit=min(WHEEL_TORQUE_LIMIT, act.effort_limit),
+            imu_position=IMU_POSITION,
+            gravity=GRAVITY,
+            physics_dt=self.physics_dt,
+            control_dt=self.dt,
+            action_mode=self.action_mode,
+            actuator={"type": act.type, "tau": act.tau_rise, "delay": act.delay.min},
+            tilt_filter_time=self.tilt_filter_time,
+            fall_tilt=FALL_TILT,
+            mjcf=self.xml,
+        )
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def _quat_to_euler(q: tuple[float, ...] | list[float]) -> tuple[float, float, float]:
+    """(w, x, y, z) quaternion to Z-Y-X Euler angles (roll, pitch, yaw)."""
+    w, x, y, z = q
+    return (
+        math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+        math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
+        math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
+    )
+
+
+def _joystick_schedule(
+    rng: np.random.Generator, duration: float, speed: float, yaw_rate: float
+) -> tuple[list[float], list[tuple[float, ...]], list[tuple[float, ...]]]:
+    """Segment start times [s], goal poses at those times and goal rates of an operator.
+
+    Each 1-3 s segment holds the goal, ramps it at a random rate or steps it by up to
+    0.5 m and 45 deg; ramps turn back toward the start to keep the goal within 1.5 m.
+    """
+    starts, poses, rates = [0.0], [np.zeros(3)], []
+    t, pose = 0.0, np.zeros(3)
+    while True:
+        length = rng.uniform(1.0, 3.0)
+        kind = rng.choice(3)
+        rate = np.zeros(3)
+        if kind == 1:  # ramp
+            angle = rng.uniform(-math.pi, math.pi)
+            v = rng.uniform(0.3, 1.0) * speed
+            end = pose[:2] + v * length * np.array([math.cos(angle), math.sin(angle)])
+            if np.linalg.norm(end) > 1.5:
+                angle = math.atan2(-pose[1], -pose[0]) + rng.uniform(-0.5, 0.5)
+            rate[:2] = v * np.array([math.cos(angle), math.sin(angle)])
+            rate[2] = rng.uniform(-yaw_rate, yaw_rate)
+        rates.append(rate)
+        t += length
+        if t >= duration:
+            break
+        pose = pose + rate * length
+        if kind == 2:  # step
+            jump = rng.uniform(-0.5, 0.5, size=2)
+            if np.linalg.norm(pose[:2] + jump) > 1.5:
+                jump = -jump
+            pose[:2] += jump
+            pose[2] += rng.uniform(-math.pi / 4, math.pi / 4)
+        pose[2] = _wrap(pose[2])
+        starts.append(t)
+        poses.append(pose.copy())
+    return starts, [tuple(p.tolist()) for p in poses], [tuple(r.tolist()) for r in rates]
+
+
+REGISTRATIONS = {
+    "nocgym/Ballbot-Balance-v0": Registration(
+        "nocgym.envs.ballbot:BallbotEnv",
+        max_episode_steps=round(DURATION["balance"] * CONTROL_HZ),
+        kwargs={"task": "balance"},
+        tags=("leaderboard", "paper1", "ballbot"),
+        reference="nocgym.controllers.ballbot:BallbotLQR",
+    ),
+    "nocgym/Ballbot-GoTo-v0": Registration(
+        "nocgym.envs.ballbot:BallbotEnv",
+        max_episode_steps=round(DURATION["goto"] * CONTROL_HZ),
+        kwargs={"task": "goto", "pushes": False},
+        tags=("leaderboard", "paper1", "ballbot"),
+        reference="nocgym.controllers.ballbot:BallbotLQR",
+    ),
+    "nocgym/Ballbot-Joystick-v0": Registration(
+        "nocgym.envs.ballbot:BallbotEnv",
+        max_episode_steps=round(DURATION["joystick"] * CONTROL_HZ),
+        kwargs={"task": "joystick"},
+        tags=("leaderboard", "paper1", "ballbot"),
+        reference="nocgym.controllers.ballbot:BallbotLQR",
+    ),
+}
