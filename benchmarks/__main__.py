@@ -2,14 +2,18 @@
 
 import argparse
 
-from benchmarks import env_realtime, env_step
+from benchmarks import env_realtime, env_step, reference_controllers
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer steps, for a smoke run")
     args = parser.parse_args()
-    ok = [env_step.main(quick=args.quick), env_realtime.main(quick=args.quick)]
+    ok = [
+        env_step.main(quick=args.quick),
+        env_realtime.main(quick=args.quick),
+        reference_controllers.main(quick=args.quick),
+    ]
     return 0 if all(ok) else 1
 
 

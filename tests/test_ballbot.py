@@ -202,7 +202,7 @@ def test_without_torque_the_ballbot_falls_within_seconds():
     info, _ = run(env, None, seed=3)
     assert info["time"] < 3.0
     assert info["tilt"] > FALL_TILT
-    assert info["falls"] == 1 and info["failure_reason"] == "fell" and not info["success"]
+    assert info["falls"] == 1 and info["failure"] == "fell" and not info["is_success"]
 
 
 def test_lqr_model_has_the_pendulum_modes_and_a_stable_closed_loop():
@@ -220,7 +220,7 @@ def test_reference_controller_balances_30_s_under_pushes():
     assert len(env.pushes) >= 5
     assert all(20.0 <= np.linalg.norm(w[:3]) <= 60.0 for *_, w in env.pushes)
     assert info["episode_time"] == pytest.approx(30.0)
-    assert info["falls"] == 0 and info["success"]
+    assert info["falls"] == 0 and info["is_success"]
     assert info["max_tilt"] < math.radians(10)
 
 
@@ -228,7 +228,7 @@ def test_reference_controller_balance_success_rate():
     """>= 90 % success; over 20 seeds (0-19) it is 100 % (see the report command)."""
     env = BallbotEnv(task="balance")
     policy = BallbotLQR(env)
-    wins = [run(env, policy, seed)[0]["success"] for seed in range(10)]
+    wins = [run(env, policy, seed)[0]["is_success"] for seed in range(10)]
     assert np.mean(wins) >= 0.9
 
 
@@ -237,7 +237,7 @@ def test_reference_controller_reaches_goto_goals():
     policy = BallbotLQR(env)
     for seed in range(3):
         info, obs = run(env, policy, seed)
-        assert info["success"], info
+        assert info["is_success"], info
         assert info["final_position_error"] <= 0.1
         assert abs(info["final_yaw_error"]) <= 0.15
         goal = env.obs_layout.decode(obs[0])["goal"]
@@ -247,7 +247,7 @@ def test_reference_controller_reaches_goto_goals():
 def test_reference_controller_follows_the_joystick():
     env = BallbotEnv(task="joystick")
     info, _ = run(env, BallbotLQR(env), seed=1)
-    assert info["success"] and info["falls"] == 0
+    assert info["is_success"] and info["falls"] == 0
     assert info["tracking_rmse"] <= 0.4
 
 
@@ -332,8 +332,8 @@ def test_final_step_reports_the_episode():
     env = BallbotEnv(task="balance", duration=2.0)
     info, _ = run(env, BallbotLQR(env), seed=0)
     for key in (
-        "success",
-        "failure_reason",
+        "is_success",
+        "failure",
         "falls",
         "tracking_rmse",
         "final_position_error",
@@ -343,16 +343,16 @@ def test_final_step_reports_the_episode():
         "episode_time",
     ):
         assert key in info
-    assert info["success"] and info["failure_reason"] == "" and info["falls"] == 0
+    assert info["is_success"] and info["failure"] == "" and info["falls"] == 0
     assert info["energy"] > 0 and info["episode_time"] == pytest.approx(2.0)
     # A GoTo the robot never gets to is a timeout.
     goto = BallbotEnv(task="goto", duration=1.0)
     info, _ = run(goto, BallbotLQR(goto), seed=0, options={"goal": (1.5, 0.0, 0.0)})
-    assert not info["success"] and info["failure_reason"] == "timeout"
+    assert not info["is_success"] and info["failure"] == "timeout"
     # A balance goal the robot cannot get to in time: far from the goal.
     far = BallbotEnv(task="balance", duration=1.0, pushes=False)
     info, _ = run(far, BallbotLQR(far), seed=0, options={"goal": (1.0, 0.0, 0.0)})
-    assert not info["success"] and info["failure_reason"] == "far_from_goal"
+    assert not info["is_success"] and info["failure"] == "far_from_goal"
     assert info["falls"] == 0 and info["final_position_error"] > 0.2
 
 

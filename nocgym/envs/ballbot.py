@@ -430,7 +430,7 @@ class BallbotEnv(RobotEnv):
     ## Metrics (``info``)
     Every step: ``position_error`` [m] and ``yaw_error`` [rad] to the goal, ``tilt``
     [rad], true values. On the last step of an episode (a fall or the end of its
-    duration): ``success``, ``failure_reason`` (``""``, ``"fell"``, ``"far_from_goal"``,
+    duration): ``is_success``, ``failure`` (``""``, ``"fell"``, ``"far_from_goal"``,
     ``"timeout"`` for a GoTo goal never reached, or ``"diverged"``), ``falls`` (0 or 1),
     ``tracking_rmse`` [m], ``final_position_error`` [m], ``final_yaw_error`` [rad],
     ``max_tilt`` [rad], ``energy`` [J] (mechanical work of the wheels,
@@ -752,8 +752,8 @@ class BallbotEnv(RobotEnv):
         else:
             reason = "" if pos_err <= self.goal_radius else "far_from_goal"
         return {
-            "success": reason == "",
-            "failure_reason": reason,
+            "is_success": reason == "",
+            "failure": reason,
             "falls": int(fell),
             "tracking_rmse": rmse,
             "final_position_error": pos_err,
