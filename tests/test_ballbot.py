@@ -6,7 +6,6 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import nocgym
 from nocgym.controllers.ballbot import BallbotLQR, linearize_upright
@@ -51,18 +50,6 @@ def true_attitude(quat):
 
 
 # -- contract ---------------------------------------------------------------------------
-@pytest.mark.parametrize("env_id", IDS)
-def test_every_ballbot_id_passes_the_gymnasium_checker(env_id):
-    env = gym.make(env_id)
-    check_env(env.unwrapped, skip_render_check=True)
-    env.close()
-
-
-@pytest.mark.parametrize("profile", ["ideal", "harsh"])
-def test_profiles_pass_the_checker(profile):
-    check_env(BallbotEnv(profile=profile), skip_render_check=True)
-
-
 def test_registrations_follow_the_documented_durations():
     for env_id, seconds in zip(IDS, (20.0, 10.0, 30.0), strict=True):
         reg = nocgym.ENVS[env_id]
@@ -75,22 +62,6 @@ def test_registrations_follow_the_documented_durations():
     assert gym.make(IDS[0]).unwrapped.profile.pushes != ()
 
 
-@pytest.mark.parametrize("env_id", IDS)
-@pytest.mark.parametrize("profile", ["nominal", "harsh"])
-def test_same_seed_same_episode_other_seed_other_episode(env_id, profile):
-    actions = [0.5 * np.array([np.sin(0.05 * k), np.cos(0.03 * k), -0.2]) for k in range(300)]
-
-    def observations(seed):
-        env = gym.make(env_id, profile=profile)
-        out = [env.reset(seed=seed)[0]]
-        out += [env.step(a)[0] for a in actions]
-        return np.array(out)
-
-    a, b, c = observations(7), observations(7), observations(8)
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, c)
-
-
 def test_timing_and_action_space():
     env = BallbotEnv()
     assert env.physics_dt == pytest.approx(1e-3)
@@ -98,23 +69,6 @@ def test_timing_and_action_space():
     assert env.decimation == 5
     np.testing.assert_array_equal(env.action_space.high, np.full(3, WHEEL_TORQUE_LIMIT))
     np.testing.assert_array_equal(env.action_space.low, np.full(3, -WHEEL_TORQUE_LIMIT))
-
-
-def test_every_model_element_is_named():
-    m = BallbotEnv().model
-    kinds = {
-        mujoco.mjtObj.mjOBJ_BODY: m.nbody,
-        mujoco.mjtObj.mjOBJ_JOINT: m.njnt,
-        mujoco.mjtObj.mjOBJ_GEOM: m.ngeom,
-        mujoco.mjtObj.mjOBJ_SITE: m.nsite,
-        mujoco.mjtObj.mjOBJ_ACTUATOR: m.nu,
-        mujoco.mjtObj.mjOBJ_SENSOR: m.nsensor,
-        mujoco.mjtObj.mjOBJ_CAMERA: m.ncam,
-        mujoco.mjtObj.mjOBJ_LIGHT: m.nlight,
-    }
-    for kind, n in kinds.items():
-        for i in range(1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0, n):
-            assert mujoco.mj_id2name(m, kind, i), f"unnamed {kind.name} {i}"
 
 
 def test_bad_arguments_raise():

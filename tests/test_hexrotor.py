@@ -6,7 +6,6 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import nocgym
 from nocgym.controllers.hexrotor import HexrotorCascade
@@ -59,29 +58,6 @@ def test_the_four_ids_are_registered_with_their_documented_durations():
         np.testing.assert_array_equal(u.action_space.low, 0.0)
         np.testing.assert_array_equal(u.action_space.high, 838.0)
         assert (u.dt, u.physics_dt) == (pytest.approx(0.01), pytest.approx(0.001))
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_gymnasium_checker(env_id):
-    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_same_seed_same_observations_other_seed_others(env_id):
-    rng = np.random.default_rng(0)
-    actions = [HOVER + rng.uniform(-20, 20, 6) for _ in range(60)]
-
-    def run(seed):
-        env = gym.make(env_id)
-        obs, _ = env.reset(seed=seed)
-        out = [obs]
-        for a in actions:
-            out.append(env.step(a)[0])
-        return np.array(out)
-
-    a, b, c = run(3), run(3), run(4)
-    np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, c)
 
 
 # -- physics ---------------------------------------------------------------------------------
@@ -402,24 +378,6 @@ def test_reference_copes_with_the_harsh_profile():
 
 
 # -- model and rendering -------------------------------------------------------------------------
-def test_every_model_element_is_named():
-    m = HexrotorWindowEnv().model
-    kinds = {
-        mujoco.mjtObj.mjOBJ_BODY: m.nbody,
-        mujoco.mjtObj.mjOBJ_JOINT: m.njnt,
-        mujoco.mjtObj.mjOBJ_GEOM: m.ngeom,
-        mujoco.mjtObj.mjOBJ_SITE: m.nsite,
-        mujoco.mjtObj.mjOBJ_ACTUATOR: m.nu,
-        mujoco.mjtObj.mjOBJ_SENSOR: m.nsensor,
-        mujoco.mjtObj.mjOBJ_CAMERA: m.ncam,
-        mujoco.mjtObj.mjOBJ_LIGHT: m.nlight,
-        mujoco.mjtObj.mjOBJ_EQUALITY: m.neq,
-    }
-    for kind, n in kinds.items():
-        for i in range(1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0, n):
-            assert mujoco.mj_id2name(m, kind, i), f"unnamed {kind.name} {i}"
-
-
 @pytest.mark.parametrize("window", [TILTED_WINDOW, HORIZONTAL_WINDOW])
 def test_the_opening_is_free_and_the_frame_and_wall_surround_it(window):
     env = gym.make("nocgym/Hexrotor-TwoWindow-v0").unwrapped

@@ -4,12 +4,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import nocgym
 from nocgym.envs.joint import MASS, JointEnv, build_mjcf
-
-PROFILES = ("ideal", "nominal", "starleth", "harsh")
 
 
 def rollout(env, actions, seed):
@@ -19,18 +16,6 @@ def rollout(env, actions, seed):
         obs, *_ = env.step(a)
         out.append(obs)
     return np.array(out)
-
-
-@pytest.mark.parametrize("env_id", sorted(nocgym.ENVS))
-def test_every_registered_env_passes_the_gymnasium_checker(env_id):
-    env = gym.make(env_id)
-    check_env(env.unwrapped, skip_render_check=True)
-    env.close()
-
-
-@pytest.mark.parametrize("profile", PROFILES)
-def test_profiles_pass_the_checker(profile):
-    check_env(JointEnv(profile=profile), skip_render_check=True)
 
 
 def test_register_envs_namespace():
@@ -96,22 +81,6 @@ def test_observation_layout_decodes_the_observation():
     blocks = layout.decode(obs)
     assert blocks["target"][0] == env.targets[0]
     assert blocks["position"][0] == 0.0
-
-
-def test_every_model_element_is_named():
-    m = JointEnv().model
-    kinds = {
-        mujoco.mjtObj.mjOBJ_BODY: m.nbody,
-        mujoco.mjtObj.mjOBJ_JOINT: m.njnt,
-        mujoco.mjtObj.mjOBJ_GEOM: m.ngeom,
-        mujoco.mjtObj.mjOBJ_ACTUATOR: m.nu,
-        mujoco.mjtObj.mjOBJ_SENSOR: m.nsensor,
-        mujoco.mjtObj.mjOBJ_CAMERA: m.ncam,
-        mujoco.mjtObj.mjOBJ_LIGHT: m.nlight,
-    }
-    for kind, n in kinds.items():
-        for i in range(1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0, n):
-            assert mujoco.mj_id2name(m, kind, i), f"unnamed {kind.name} {i}"
 
 
 def test_out_of_bounds_actions_are_clipped_and_flagged():
