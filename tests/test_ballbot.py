@@ -231,8 +231,9 @@ def test_encoder_speeds_are_quantized_and_the_imu_is_noisy():
     for _ in range(200):
         obs, *_ = env.step(policy.act(obs))
         blocks = env.obs_layout.decode(obs)
-        counts = blocks["wheel_speed"] / 0.0236
-        np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
+        # Differenced counts: whole encoder counts per 5 ms control period.
+        counts = blocks["wheel_speed"] * 0.005 / (2 * np.pi / 53248)
+        np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
         gyro_errors.append(blocks["gyro"] - env.data.sensordata[:3])
     assert 0 < np.std(gyro_errors) < 0.02
     ideal = BallbotEnv(profile="ideal")

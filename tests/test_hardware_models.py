@@ -249,3 +249,12 @@ def test_components_of_one_sensor_drop_together():
     held = y[1:] == y[:-1]
     np.testing.assert_array_equal(held[:, 0], held[:, 1])
     assert held[:, 0].mean() == pytest.approx(0.25, abs=0.03)
+
+
+def test_integrating_channel_counts_an_encoder_angle():
+    speed = 2.0  # 0.2 counts per step: never on a rounding boundary
+    params = SensorModel(counts_per_unit=1000.0).to_kernel(DT, 0, -1)
+    params.integrate = True
+    y = run_sensors([params], [0], [0.0], 0, np.full((1000, 1), speed))[:, 0]
+    k = np.arange(1000)
+    np.testing.assert_allclose(y, np.round(speed * DT * k * 1000) / 1000, atol=1e-12)

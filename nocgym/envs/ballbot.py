@@ -236,6 +236,11 @@ def build_mjcf() -> str:
         root.actuator.add("motor", name=f"wheel{i + 1}", joint="tilt", gear=list(torque_map[:, i]))
     root.sensor.add("gyro", name="gyro", site="imu")
     root.sensor.add("accelerometer", name="accel", site="imu")
+    # Encoder angles are the integrals of the wheel speeds (integrated_sensors): MuJoCo
+    # has no angle for a wheel acting on a ball joint. The speeds come after them so that
+    # a profile can finite-difference the counted angles, as the robot does.
+    for i in range(3):
+        root.sensor.add("actuatorvel", name=f"wheel{i + 1}_angle", actuator=f"wheel{i + 1}")
     for i in range(3):
         root.sensor.add("actuatorvel", name=f"wheel{i + 1}_speed", actuator=f"wheel{i + 1}")
     return root.to_xml_string()
@@ -484,6 +489,7 @@ class BallbotEnv(RobotEnv):
     """
 
     robot = "ballbot"
+    integrated_sensors = frozenset({"wheel1_angle", "wheel2_angle", "wheel3_angle"})
     action_modes = ("torque",)
 
     def __init__(

@@ -149,6 +149,7 @@ struct SensorParams {
   double noise_std = 0, bias_rw_std = 0, quantum = 0, dropout = 0;
   int period = 1;  // physics steps per sample
   int dropout_with = -1;  // earlier channel whose dropout this one shares (one sensor frame)
+  bool integrate = false;  // reads the running time integral of its source (encoder angles)
   int max_delay = 0;
   double dt = 0;  // physics step, for finite differences
 };
@@ -267,6 +268,7 @@ class SensorBank {
                                     "same sample period");
     }
     bias_.assign(n, 0.0);
+    integral_.assign(n, 0.0);
     value_.assign(n, 0.0);
     prev_.assign(n, 0.0);
     since_.assign(n, 0);
@@ -289,6 +291,7 @@ class SensorBank {
       bias_[i] = initial_bias[i];
       dropped_[i] = 0;
       since_[i] = 0;
+      integral_[i] = 0.0;  // encoders count from zero at start-up
     }
     sample(truth, rng, /*first=*/true);
     for (size_t i = 0; i < p_.size(); ++i) delay_[i].fill(&value_[i]);
@@ -296,6 +299,10 @@ class SensorBank {
 
   // One physics step: sample the channels that are due, then advance the delay lines.
   void step(int64_t step_count, const double* truth, Rng& rng) {
+    // Rectangle rule on the end-of-step value: for a velocity this is exactly the position
+    // change of MuJoCo's semi-implicit Euler step.
+    for (size_t i = 0; i < p_.size(); ++i)
+      if (p_[i].integrate) integral_[i] += truth[p_[i].source] * p_[i].dt;
     bool any_due = false;
     for (const auto& p : p_) any_due |= (step_count % p.period) == 0;
     if (any_due) sample(truth, rng, false, step_count);
@@ -330,7 +337,7 @@ class SensorBank {
         }
         since_[i] = 0;
       } else {
-        v = truth[p.source] + bias_[i];
+        v = (p.integrate ? integral_[i] : truth[p.source]) + bias_[i];
         if (p.noise_std > 0) v += p.noise_std * rng.normal();
         if (p.bias_rw_std > 0) bias_[i] += p.bias_rw_std * rng.normal();
         if (p.quantum > 0) v = p.quantum * std::nearbyint(v / p.quantum);
@@ -349,7 +356,7 @@ class SensorBank {
   }
 
   std::vector<SensorParams> p_;
-  std::vector<double> bias_, value_, prev_;
+  std::vector<double> bias_, integral_, value_, prev_;
   std::vector<int64_t> since_;
   std::vector<char> fresh_, lost_;
   std::vector<int64_t> dropped_;
@@ -675,6 +682,7 @@ PYBIND11_MODULE(_hardware, m) {
       .def_readwrite("quantum", &SensorParams::quantum)
       .def_readwrite("dropout", &SensorParams::dropout)
       .def_readwrite("dropout_with", &SensorParams::dropout_with)
+      .def_readwrite("integrate", &SensorParams::integrate)
       .def_readwrite("period", &SensorParams::period)
       .def_readwrite("max_delay", &SensorParams::max_delay)
       .def_readwrite("dt", &SensorParams::dt);

@@ -82,6 +82,9 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     episode_seconds: ClassVar[float] = 10.0  # how far ahead pushes are scheduled
     # A subclass with other modes lists them here and maps them in _action_map.
     action_modes: ClassVar[tuple[str, ...]] = ACTION_MODES
+    # Sensors that read the time integral of their MuJoCo sensor: an encoder's angle where
+    # MuJoCo offers only the velocity (a wheel on a ball joint has no angle to read).
+    integrated_sensors: ClassVar[frozenset[str]] = frozenset()
     obs_layout: ObsLayout
 
     def __init__(
@@ -399,6 +402,9 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     def _sensor_channels(self) -> tuple[list[_Channel], list[_hardware.SensorParams]]:
         m, dt = self.model, self.physics_dt
         names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, s) for s in range(m.nsensor)]
+        missing = sorted(self.integrated_sensors - set(names))
+        if missing:
+            raise ValueError(f"integrated_sensors {missing} are not sensors of the model")
         unknown = sorted(set(self.profile.sensors) - set(names))
         if unknown:
             raise ValueError(
@@ -456,6 +462,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                 # All components of a sensor (or of one frame) lose a frame together.
                 share = leader if leader != index else -1
                 params.append(model.to_kernel(dt, int(m.sensor_adr[s]) + j, fd_of, share))
+                params[-1].integrate = name in self.integrated_sensors
         return channels, params
 
     def _actuator_params(self) -> list[_hardware.ActuatorParams]:
