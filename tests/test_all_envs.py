@@ -101,3 +101,17 @@ def test_bad_actions_are_refused_with_a_clear_error(env_id):
         env.step(np.zeros(good.size + 1))
     with pytest.raises(ValueError, match="unknown profile"):
         gym.make(env_id, profile="lunar")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_the_last_step_says_whether_and_why_the_episode_failed(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    zero = np.clip(np.zeros(env.action_space.shape), env.action_space.low, env.action_space.high)
+    for _ in range(env.spec.max_episode_steps):
+        _, _, terminated, truncated, info = env.step(zero)
+        if terminated or truncated:
+            break
+    assert terminated or truncated
+    assert isinstance(info["is_success"], bool) and isinstance(info["failure"], str)
+    assert info["is_success"] == (info["failure"] == "")

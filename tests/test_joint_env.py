@@ -302,3 +302,25 @@ def test_torque_speed_line_reads_the_actuator_velocity():
     v = info["true_state"]["velocity"]
     assert 0 < v < 2.0
     assert env.applied[-1, 0] == pytest.approx(100.0 * (1 - v / 2.0), rel=0.05)
+
+
+def test_episode_summary_scores_every_hold():
+    env = gym.make("nocgym/Joint-v0", profile="nominal")
+    policy = nocgym.ENVS["nocgym/Joint-v0"].reference_policy(env)
+    obs, _ = env.reset(seed=0)
+    for step in range(2000):
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        assert truncated == (step == 1999) and not terminated
+    assert info["is_success"] and info["failure"] == ""
+    assert 0 < info["worst_settle_error"] < 0.005 and 0 < info["tracking_rmse"] < 0.05
+    assert 0 < info["max_force"] <= 150.0 and info["energy"] > 0
+    unstable = JointEnv(profile="starleth")
+    from nocgym.controllers import JointPD
+
+    pd_x3 = JointPD(unstable, scale=3.0)
+    obs, _ = unstable.reset(seed=0)
+    while True:
+        obs, _, terminated, truncated, info = unstable.step(pd_x3.act(obs))
+        if terminated or truncated:
+            break
+    assert not info["is_success"] and info["failure"] in ("not_settled", "left_rail")

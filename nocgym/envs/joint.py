@@ -10,6 +10,7 @@ are simulated; ``nocgym.analysis`` computes that gain margin and this env confir
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -140,9 +141,14 @@ class JointEnv(RobotEnv):
     ## Starting state
     At rest at x = 0; the first target is drawn at t = 0.
 
-    ## Episode end
+    ## Episode end and ``info``
     Terminates when ``|x| > 0.5 m`` (the slider leaves the rail) or the simulation
-    diverges; truncation after 2 s comes from registration.
+    diverges; truncated after 2 s (``duration``, also the registered step limit). The last
+    step's ``info`` has ``is_success`` (every target was reached: the error at the end of
+    each hold, just before the next jump, is below ``settle_tolerance``), ``failure``
+    (``""``, ``"left_rail"``, ``"diverged"`` or ``"not_settled"``), ``tracking_rmse`` [m],
+    ``worst_settle_error`` [m], ``max_force`` [N] and ``energy`` (actuator work |f v|
+    integrated over the control steps) [J].
 
     ## Timing
     Physics and hardware models at 10 kHz (0.1 ms resolution for delays), policy at
@@ -164,6 +170,7 @@ class JointEnv(RobotEnv):
     | ``step_interval`` | ``0.5`` | time between target jumps [s] |
     | ``tracking_weight`` | ``1.0`` | weight of the tracking term |
     | ``effort_weight`` | ``0.01`` | weight of the effort term |
+    | ``settle_tolerance`` | ``0.005`` | largest error at the end of a hold for success [m] |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` for frames from camera ``side`` |
     """
 
@@ -179,6 +186,7 @@ class JointEnv(RobotEnv):
         step_interval: float = 0.5,
         tracking_weight: float = 1.0,
         effort_weight: float = 0.01,
+        settle_tolerance: float = 0.005,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -190,6 +198,7 @@ class JointEnv(RobotEnv):
         kp, kd = pd_gains
         self.step_size, self.step_interval = step_size, step_interval
         self.tracking_weight, self.effort_weight = tracking_weight, effort_weight
+        self.settle_tolerance = settle_tolerance
         self.pd_gains = (float(kp), float(kd))
         self.obs_layout = ObsLayout(
             [
@@ -230,6 +239,7 @@ class JointEnv(RobotEnv):
         self._obs = np.zeros(4)
         self.observe_channels(self._obs, {n: [n] for n in ("position", "velocity", "force")})
         self._steps_per_target = max(1, round(step_interval / self.physics_dt))
+        self._episode_steps = round(self.episode_seconds / self.physics_dt)
         # Views into mjData, taken once: attribute access builds a new view each time.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._force, self._mocap = self.data.actuator_force, self.data.mocap_pos
@@ -245,10 +255,15 @@ class JointEnv(RobotEnv):
             self.targets = targets
         self._target = float(self.targets[0])
         self._mocap[0, 0] = self._target
+        self._interval = 0
+        self._settle_errors: list[float] = []
+        self._sq_error = self._energy = self._max_force = 0.0
 
     def _before_physics(self) -> None:
         k = min(self._steps // self._steps_per_target, len(self.targets) - 1)
-        if self.targets[k] != self._target:
+        if k != self._interval:  # a jump: the last hold is over, score where it ended
+            self._settle_errors.append(abs(self._target - float(self._qpos[0])))
+            self._interval = k
             self._target = float(self.targets[k])
             self._mocap[0, 0] = self._target
 
@@ -259,6 +274,9 @@ class JointEnv(RobotEnv):
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
         x = float(self._qpos[0])
         force = float(self.applied[-1, 0])  # what the actuator delivered, in every mode
+        self._sq_error += (self._target - x) ** 2
+        self._energy += abs(force * float(self._qvel[0])) * self.dt
+        self._max_force = max(self._max_force, abs(force))
         return {
             "reward_tracking": -self.tracking_weight
             * ((self._target - x) / self.step_size) ** 2
@@ -268,6 +286,29 @@ class JointEnv(RobotEnv):
 
     def _terminated(self) -> bool:
         return abs(float(self._qpos[0])) > TRAVEL
+
+    def _truncated(self) -> bool:
+        return self._steps >= self._episode_steps
+
+    def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
+        if not (terminated or truncated):
+            return
+        errors = [*self._settle_errors, abs(self._target - float(self._qpos[0]))]
+        worst = max(errors)
+        if info.get("diverged"):
+            failure = "diverged"
+        elif terminated:
+            failure = "left_rail"
+        else:
+            failure = "" if worst < self.settle_tolerance else "not_settled"
+        info.update(
+            is_success=failure == "",
+            failure=failure,
+            tracking_rmse=math.sqrt(self._sq_error / max(1, self._steps // self.decimation)),
+            worst_settle_error=worst,
+            max_force=self._max_force,
+            energy=self._energy,
+        )
 
     def _true_state(self) -> dict[str, Any]:
         return {
