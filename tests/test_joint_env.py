@@ -324,3 +324,17 @@ def test_episode_summary_scores_every_hold():
         if terminated or truncated:
             break
     assert not info["is_success"] and info["failure"] in ("not_settled", "left_rail")
+
+
+def test_actuator_work_and_peak_are_accounted_at_physics_rate():
+    env = JointEnv(profile="ideal")
+    env.reset(seed=0)
+    force = 7.0
+    for _ in range(100):
+        _, _, _, _, info = env.step(np.array([force]))
+    x = info["true_state"]["position"]
+    # W = F dx from rest; the power uses the speed at the start of each of the 1000 steps.
+    assert env.actuator_work[0] == pytest.approx(force * x, rel=3e-3)
+    assert env.actuator_peak[0] == force
+    env.reset(seed=0)
+    assert env.actuator_work[0] == 0.0 and env.actuator_peak[0] == 0.0

@@ -148,7 +148,7 @@ class JointEnv(RobotEnv):
     each hold, just before the next jump, is below ``settle_tolerance``), ``failure``
     (``""``, ``"left_rail"``, ``"diverged"`` or ``"not_settled"``), ``tracking_rmse`` [m],
     ``worst_settle_error`` [m], ``max_force`` [N] and ``energy`` (actuator work |f v|
-    integrated over the control steps) [J].
+    integrated at physics rate) [J].
 
     ## Timing
     Physics and hardware models at 10 kHz (0.1 ms resolution for delays), policy at
@@ -257,7 +257,7 @@ class JointEnv(RobotEnv):
         self._mocap[0, 0] = self._target
         self._interval = 0
         self._settle_errors: list[float] = []
-        self._sq_error = self._energy = self._max_force = 0.0
+        self._sq_error = 0.0
 
     def _before_physics(self) -> None:
         k = min(self._steps // self._steps_per_target, len(self.targets) - 1)
@@ -275,8 +275,6 @@ class JointEnv(RobotEnv):
         x = float(self._qpos[0])
         force = float(self.applied[-1, 0])  # what the actuator delivered, in every mode
         self._sq_error += (self._target - x) ** 2
-        self._energy += abs(force * float(self._qvel[0])) * self.dt
-        self._max_force = max(self._max_force, abs(force))
         return {
             "reward_tracking": -self.tracking_weight
             * ((self._target - x) / self.step_size) ** 2
@@ -306,8 +304,8 @@ class JointEnv(RobotEnv):
             failure=failure,
             tracking_rmse=math.sqrt(self._sq_error / max(1, self._steps // self.decimation)),
             worst_settle_error=worst,
-            max_force=self._max_force,
-            energy=self._energy,
+            max_force=float(self.actuator_peak[0]),
+            energy=float(self.actuator_work[0]),
         )
 
     def _true_state(self) -> dict[str, Any]:

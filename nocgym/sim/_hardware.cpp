@@ -428,6 +428,8 @@ class HardwareLoop {
         throw std::invalid_argument(name + ": series-elastic stiffness must be > 0");
     }
     setpoint_.init(3 * static_cast<int>(na), setpoint_max_delay);
+    work_.assign(act_.size(), 0.0);
+    peak_.assign(act_.size(), 0.0);
     command_.assign(3 * act_.size(), 0.0);
   }
 
@@ -445,6 +447,8 @@ class HardwareLoop {
     command_ = initial_command;
     setpoint_.fill(command_.data());
     act_.reset(actuator_delays, qpos_, initial_output.data());
+    std::fill(work_.begin(), work_.end(), 0.0);
+    std::fill(peak_.begin(), peak_.end(), 0.0);
     sens_.reset(sensor_delays, initial_bias, sensordata_, rng_);
     events_.clear();
     write_measurement();
@@ -526,6 +530,10 @@ class HardwareLoop {
   }
 
   int64_t step_count() const { return step_count_; }
+  // Per actuator since reset: the sum over physics steps of |y v|, its output times its
+  // actuator velocity (times the physics step: the work, J), and its largest |output|.
+  std::vector<double> work() const { return work_; }
+  std::vector<double> peak() const { return peak_; }
   std::vector<int64_t> dropped() const {
     std::vector<int64_t> out(sens_.size());
     for (size_t i = 0; i < out.size(); ++i) out[i] = sens_.dropped(i);
@@ -549,8 +557,11 @@ class HardwareLoop {
       if (p.kp != 0) u += p.kp * (cmd[3 * i] - sens_.current(p.pos_channel));
       if (p.kd != 0) u += p.kd * (cmd[3 * i + 1] - sens_.current(p.vel_channel));
       bool sat = false;
-      const double y = act_.step(i, u, qpos_, qvel_, actvel_[p.ctrl_index], &sat);
+      const double speed = actvel_[p.ctrl_index];
+      const double y = act_.step(i, u, qpos_, qvel_, speed, &sat);
       saturated_[i] += sat;
+      work_[i] += std::abs(y * speed);  // |power| of the output on its actuator
+      peak_[i] = std::max(peak_[i], std::abs(y));
       applied_[k * na + i] = y;
       ctrl_[p.ctrl_index] = p.output_gain * (p.square_output ? y * std::abs(y) : y);
     }
@@ -588,6 +599,7 @@ class HardwareLoop {
   std::vector<double> command_;
   std::vector<WrenchEvent> events_;
   std::vector<int> action_map_;
+  std::vector<double> work_, peak_;
   py::object obs_keep_;
   double* obs_ = nullptr;
   std::vector<int> obs_channels_, obs_slots_;
@@ -701,6 +713,8 @@ PYBIND11_MODULE(_hardware, m) {
       .def("set_observation_map", &HardwareLoop::set_observation_map)
       .def("step", &HardwareLoop::step)
       .def_property_readonly("step_count", &HardwareLoop::step_count)
+      .def_property_readonly("actuator_work", &HardwareLoop::work)
+      .def_property_readonly("actuator_peak", &HardwareLoop::peak)
       .def_property_readonly("dropped", &HardwareLoop::dropped);
   m.def("run_actuator", &run_actuator, "Run one actuator channel over an input sequence.");
   m.def("run_sensors", &run_sensors, "Run sensor channels over a sequence of true values.");

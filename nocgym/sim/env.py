@@ -369,6 +369,16 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         )
 
     @property
+    def actuator_work(self) -> np.ndarray:
+        """Work of each actuator's output on its actuator since reset, |f v| integrated [J]."""
+        return np.asarray(self._loop.actuator_work) * self.physics_dt
+
+    @property
+    def actuator_peak(self) -> np.ndarray:
+        """Largest |output| of each actuator since reset [its unit: N, N m, rad/s]."""
+        return np.asarray(self._loop.actuator_peak)
+
+    @property
     def dropped_samples(self) -> dict[str, int]:
         """Samples lost to dropouts since reset, per channel."""
         return {ch.name: n for ch, n in zip(self._channels, self._loop.dropped, strict=True)}
