@@ -240,6 +240,9 @@ class JointEnv(RobotEnv):
         self.observe_channels(self._obs, {n: [n] for n in ("position", "velocity", "force")})
         self._steps_per_target = max(1, round(step_interval / self.physics_dt))
         self._episode_steps = round(self.episode_seconds / self.physics_dt)
+        # Reward weights folded with their scales and dt, once.
+        self._tracking_gain = tracking_weight / step_size**2 * self.dt
+        self._effort_gain = effort_weight / FORCE_LIMIT**2 * self.dt
         # Views into mjData, taken once: attribute access builds a new view each time.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
         self._force, self._mocap = self.data.actuator_force, self.data.mocap_pos
@@ -255,12 +258,12 @@ class JointEnv(RobotEnv):
             self.targets = targets
         self._target = float(self.targets[0])
         self._mocap[0, 0] = self._target
-        self._interval = 0
+        self._interval, self._last_interval = 0, len(self.targets) - 1
         self._settle_errors: list[float] = []
         self._sq_error = 0.0
 
     def _before_physics(self) -> None:
-        k = min(self._steps // self._steps_per_target, len(self.targets) - 1)
+        k = min(self._steps // self._steps_per_target, self._last_interval)
         if k != self._interval:  # a jump: the last hold is over, score where it ended
             self._settle_errors.append(abs(self._target - float(self._qpos[0])))
             self._interval = k
@@ -272,18 +275,16 @@ class JointEnv(RobotEnv):
         return self._obs.copy()
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        x = float(self._qpos[0])
-        force = float(self.applied[-1, 0])  # what the actuator delivered, in every mode
-        self._sq_error += (self._target - x) ** 2
+        error = self._target - self._qpos.item(0)
+        force = self.applied.item(-1)  # what the actuator delivered, in every mode
+        self._sq_error += error * error
         return {
-            "reward_tracking": -self.tracking_weight
-            * ((self._target - x) / self.step_size) ** 2
-            * self.dt,
-            "reward_effort": -self.effort_weight * (force / FORCE_LIMIT) ** 2 * self.dt,
+            "reward_tracking": -self._tracking_gain * error * error,
+            "reward_effort": -self._effort_gain * force * force,
         }
 
     def _terminated(self) -> bool:
-        return abs(float(self._qpos[0])) > TRAVEL
+        return abs(self._qpos.item(0)) > TRAVEL
 
     def _truncated(self) -> bool:
         return self._steps >= self._episode_steps
@@ -310,9 +311,9 @@ class JointEnv(RobotEnv):
 
     def _true_state(self) -> dict[str, Any]:
         return {
-            "position": float(self._qpos[0]),
-            "velocity": float(self._qvel[0]),
-            "force": float(self._force[0]),
+            "position": self._qpos.item(0),
+            "velocity": self._qvel.item(0),
+            "force": self._force.item(0),
             "target": self._target,
         }
 
