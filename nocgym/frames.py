@@ -28,14 +28,13 @@ def frame_strip(
     obs, _ = env.reset(seed=seed)
     actor = reg.reference_policy(env) if policy == "reference" and reg.reference else None
     dt = env.unwrapped.dt
-    frames, t = [], 0.0
+    frames, t, done = [], 0.0, False
     for target in sorted(times):
-        while t + 1e-9 < target:
+        while t + 1e-9 < target and not done:  # an ended episode repeats its last frame
             action = actor.act(obs) if actor else np.zeros(env.action_space.shape)
             obs, _, terminated, truncated, _ = env.step(action)
             t += dt
-            if terminated or truncated:
-                break
+            done = terminated or truncated
         frames.append(env.render())
     env.close()
     gap = np.full((height, 4, 3), 255, dtype=np.uint8)

@@ -108,7 +108,7 @@ def test_the_last_step_says_whether_and_why_the_episode_failed(env_id):
     env = gym.make(env_id)
     env.reset(seed=0)
     zero = np.clip(np.zeros(env.action_space.shape), env.action_space.low, env.action_space.high)
-    for _ in range(env.spec.max_episode_steps):
+    for _ in range(nocgym.ENVS[env_id].max_episode_steps):
         _, _, terminated, truncated, info = env.step(zero)
         if terminated or truncated:
             break

@@ -54,7 +54,7 @@ def test_registrations_follow_the_documented_durations():
     for env_id, seconds in zip(IDS, (20.0, 10.0, 30.0), strict=True):
         reg = nocgym.ENVS[env_id]
         env = gym.make(env_id)
-        assert env.spec.max_episode_steps == reg.max_episode_steps == round(seconds / 0.005)
+        assert reg.max_episode_steps == round(seconds / 0.005)
         assert env.unwrapped.duration == seconds
         assert isinstance(reg.reference_policy(env), BallbotLQR)
         env.close()
@@ -351,8 +351,8 @@ def test_rgb_array_rendering_shows_the_goal_and_pushes():
     start = pushed.pushes[0][0]
     while pushed.time < start - 1e-9:
         pushed.step(np.zeros(3))
-    before = pushed.render()
-    pushed.step(np.zeros(3))
+    pushed.step(np.zeros(3))  # a push is under way: its arrow is drawn
+    with_arrow = pushed.render()
     pushed.model.geom_rgba[[pushed.model.geom(n).id for n in ("push", "push_head")], 3] = 0.0
-    assert not np.array_equal(pushed.render(), before)
+    assert not np.array_equal(pushed.render(), with_arrow)  # same state, arrow hidden
     pushed.close()

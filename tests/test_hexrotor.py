@@ -52,7 +52,7 @@ def test_the_four_ids_are_registered_with_their_documented_durations():
     for env_id in IDS:
         env = gym.make(env_id)
         u = env.unwrapped
-        assert env.spec.max_episode_steps * u.dt == pytest.approx(u.episode_seconds)
+        assert nocgym.ENVS[env_id].max_episode_steps * u.dt == pytest.approx(u.episode_seconds)
         assert nocgym.ENVS[env_id].reference == "nocgym.controllers.hexrotor:HexrotorCascade"
         assert u.action_space.shape == (6,)
         np.testing.assert_array_equal(u.action_space.low, 0.0)

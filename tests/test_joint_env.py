@@ -23,7 +23,7 @@ def test_register_envs_namespace():
     assert all(env_id.startswith("nocgym/") for env_id in nocgym.ENVS)
     env = gym.make("nocgym/Joint-v0", profile="starleth")
     assert env.unwrapped.profile.name == "starleth"
-    assert env.spec.max_episode_steps == 2000
+    assert nocgym.ENVS["nocgym/Joint-v0"].max_episode_steps == 2000
 
 
 @pytest.mark.parametrize("profile", ["nominal", "harsh"])

@@ -22,12 +22,9 @@ def register_all() -> None:
     """Registers every env id under the ``nocgym/`` namespace (idempotent)."""
     for env_id, reg in ENVS.items():
         if env_id not in gym.registry:
-            gym.register(
-                env_id,
-                entry_point=reg.entry_point,
-                max_episode_steps=reg.max_episode_steps,
-                kwargs=dict(reg.kwargs),
-            )
+            # Every env truncates itself at its own duration and reports the episode on
+            # that step; a TimeLimit would cut a longer custom duration short without it.
+            gym.register(env_id, entry_point=reg.entry_point, kwargs=dict(reg.kwargs))
 
 
 __all__ = ["ENVS", "JointEnv", "Registration", "register_all"]

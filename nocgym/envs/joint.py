@@ -258,12 +258,16 @@ class JointEnv(RobotEnv):
             self.targets = targets
         self._target = float(self.targets[0])
         self._mocap[0, 0] = self._target
-        self._interval, self._last_interval = 0, len(self.targets) - 1
+        # The last hold is the one that starts before the episode ends.
+        holds = math.ceil(self.episode_seconds / self.step_interval - 1e-9)
+        self._interval, self._last_interval = 0, min(len(self.targets), holds) - 1
         self._settle_errors: list[float] = []
         self._sq_error = 0.0
 
     def _before_physics(self) -> None:
-        k = min(self._steps // self._steps_per_target, self._last_interval)
+        # The target of the time this step ends at: the observation then shows the target
+        # the step was scored against.
+        k = min((self._steps + self.decimation) // self._steps_per_target, self._last_interval)
         if k != self._interval:  # a jump: the last hold is over, score where it ended
             self._settle_errors.append(abs(self._target - float(self._qpos[0])))
             self._interval = k

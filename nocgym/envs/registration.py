@@ -9,7 +9,10 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Registration:
-    """One env id: where its class is, its episode limit, its default kwargs and tags.
+    """One env id: where its class is, its default episode length, kwargs and tags.
+
+    The env truncates itself at its duration (``max_episode_steps`` control steps with
+    the default kwargs); no TimeLimit wrapper is registered.
 
     Tags drive suites (``leaderboard`` ids are in the default benchmark). ``reference``
     is the ``module:Class`` of the env's classic reference controller: built as

@@ -19,7 +19,9 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <csetjmp>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
@@ -279,6 +281,11 @@ class SensorBank {
     for (size_t i = 0; i < n; ++i) delay_[i].init(1, p_[i].max_delay);
   }
   size_t size() const { return p_.size(); }
+  int max_source() const {
+    int m = -1;
+    for (const auto& p : p_) m = std::max(m, p.fd_of < 0 ? p.source : -1);
+    return m;
+  }
 
   // Takes the first sample from `truth` (finite differences start at zero) and fills
   // the delay lines with it, as if the robot had been at rest before.
@@ -374,6 +381,18 @@ T* writable(py::array_t<T, py::array::c_style>& a, const char* name, py::ssize_t
 }  // namespace
 
 using MjStageFn = void (*)(const void*, void*);
+using ErrorHandler = void (*)(const char*);
+
+namespace {
+thread_local std::jmp_buf* t_jump = nullptr;
+thread_local char t_error[1024];
+
+// Installed as mju_user_error while the loop runs; MuJoCo allows a handler to longjmp.
+extern "C" void jump_on_mujoco_error(const char* msg) {
+  std::snprintf(t_error, sizeof t_error, "%s", msg);
+  if (t_jump) std::longjmp(*t_jump, 1);
+}
+}  // namespace
 
 class HardwareLoop {
  public:
@@ -414,6 +433,8 @@ class HardwareLoop {
     meas_ = writable(measurement, "measurement", ns);
     applied_ = writable(applied, "applied", decimation_ * na);
     saturated_ = writable(saturated, "saturated", na);
+    if (sens_.max_source() >= sensordata.size())
+      throw std::invalid_argument("a sensor channel reads beyond sensordata");
     for (size_t i = 0; i < act_.size(); ++i) {
       const ActuatorParams& p = act_.params(i);
       const std::string name = "actuator " + std::to_string(i);
@@ -422,6 +443,8 @@ class HardwareLoop {
       if ((p.kp != 0 && (p.pos_channel < 0 || p.pos_channel >= ns)) ||
           (p.kd != 0 && (p.vel_channel < 0 || p.vel_channel >= ns)))
         throw std::invalid_argument(name + ": PD gains set but no sensor channel to read");
+      if (p.qpos_index >= qpos.size() || p.qvel_index >= qvel.size())
+        throw std::invalid_argument(name + ": joint index out of range");
       if (p.type == kSeriesElastic && (p.qpos_index < 0 || p.qvel_index < 0))
         throw std::invalid_argument(name + ": needs the joint's qpos/qvel index");
       if (p.type == kSeriesElastic && !(p.stiffness > 0))
@@ -495,12 +518,11 @@ class HardwareLoop {
     write_measurement();
   }
 
-  // One control step: validates and clips the action (written to `clipped_action`),
-  // runs `decimation` physics steps and returns 2 * (saturated actuator-steps) +
-  // (1 if the action was clipped): one int, because this runs on every env step.
-  // A NaN or inf raises ValueError before anything moves.
-  int64_t step(py::array_t<double, py::array::c_style | py::array::forcecast> action,
-                 py::array_t<double, py::array::c_style> clipped_action) {
+  // Validates and clips the action (written to `clipped_action`) into the command rows;
+  // returns whether it had to be clipped. A NaN or inf raises ValueError and changes
+  // nothing, so the env can refuse an action before its task moves on.
+  bool set_action(py::array_t<double, py::array::c_style | py::array::forcecast> action,
+                  py::array_t<double, py::array::c_style> clipped_action) {
     const size_t n = action_map_.size();
     if (static_cast<size_t>(action.size()) != n || static_cast<size_t>(clipped_action.size()) != n)
       throw std::invalid_argument("action must have " + std::to_string(n) + " values, got " +
@@ -517,16 +539,41 @@ class HardwareLoop {
       clipped |= out[i] != a[i];
       command_[action_map_[i]] = out[i];
     }
+    return clipped;
+  }
+
+  // Where MuJoCo's mju_user_error handler pointer lives: while the loop runs, a MuJoCo
+  // error (e.g. its arena overflowing) jumps back here and becomes a RuntimeError instead
+  // of MuJoCo's default, which ends the process.
+  void set_error_hook(uintptr_t mju_user_error_address) { error_hook_ = mju_user_error_address; }
+
+  // One control step of `decimation` physics steps; returns the saturated actuator-steps.
+  int64_t run() {
     const size_t na = act_.size();
     std::fill(saturated_, saturated_ + na, 0);
+    std::string error;
     {
       py::gil_scoped_release release;
-      for (int k = 0; k < decimation_; ++k) physics_step(k);
-      write_measurement();
+      auto* hook = reinterpret_cast<ErrorHandler*>(error_hook_);
+      const ErrorHandler saved = hook ? *hook : nullptr;
+      std::jmp_buf jump;
+      t_jump = &jump;
+      if (hook) *hook = &jump_on_mujoco_error;
+      if (setjmp(jump) == 0) {
+        for (int k = 0; k < decimation_; ++k) physics_step(k);
+        write_measurement();
+      } else {
+        error = t_error;
+      }
+      if (hook) *hook = saved;
+      t_jump = nullptr;
     }
+    if (!error.empty())
+      throw std::runtime_error("MuJoCo stopped inside the physics loop: " + error +
+                               "; reset the env before stepping it again");
     int64_t total = 0;
     for (size_t i = 0; i < na; ++i) total += saturated_[i];
-    return 2 * total + (clipped ? 1 : 0);
+    return total;
   }
 
   int64_t step_count() const { return step_count_; }
@@ -600,6 +647,7 @@ class HardwareLoop {
   std::vector<WrenchEvent> events_;
   std::vector<int> action_map_;
   std::vector<double> work_, peak_;
+  uintptr_t error_hook_ = 0;
   py::object obs_keep_;
   double* obs_ = nullptr;
   std::vector<int> obs_channels_, obs_slots_;
@@ -711,7 +759,9 @@ PYBIND11_MODULE(_hardware, m) {
       .def("add_wrench_event", &HardwareLoop::add_wrench_event)
       .def("set_action_map", &HardwareLoop::set_action_map)
       .def("set_observation_map", &HardwareLoop::set_observation_map)
-      .def("step", &HardwareLoop::step)
+      .def("set_action", &HardwareLoop::set_action)
+      .def("set_error_hook", &HardwareLoop::set_error_hook)
+      .def("run", &HardwareLoop::run)
       .def_property_readonly("step_count", &HardwareLoop::step_count)
       .def_property_readonly("actuator_work", &HardwareLoop::work)
       .def_property_readonly("actuator_peak", &HardwareLoop::peak)

@@ -115,31 +115,43 @@ class Wind:
 
 
 class WindState:
-    """Runs the gust processes of a profile, writing forces into the kernel's base wrench."""
+    """Runs the gust processes of a profile, writing forces into the kernel's base wrench.
+
+    Plain floats, not small numpy arrays: this runs once per control step.
+    """
 
     def __init__(self, winds: tuple[Wind, ...], body_ids: list[int], dt: float) -> None:
-        self._winds = winds
-        self._ids = body_ids
-        self._decay = np.array([math.exp(-dt / w.gust_time) for w in winds])
-        self._kick = np.array(
-            [w.gust_std * math.sqrt(1 - d * d) for w, d in zip(winds, self._decay, strict=True)]
-        )
-        self._mean = np.array([w.mean for w in winds]).reshape(-1, 3)
-        self._gust = np.zeros((len(winds), 3))
+        self._bodies = sorted(set(body_ids))
+        self._of = [self._bodies.index(b) for b in body_ids]
+        self._mean = [list(w.mean) for w in winds]
+        self._std = [w.gust_std for w in winds]
+        self._decay = [math.exp(-dt / w.gust_time) for w in winds]
+        self._kick = [
+            w.gust_std * math.sqrt(1 - d * d) for w, d in zip(winds, self._decay, strict=True)
+        ]
+        self._gust = [[0.0, 0.0, 0.0] for _ in winds]
 
     def reset(self, rng: np.random.Generator, base_wrench: np.ndarray) -> None:
-        stds = np.array([w.gust_std for w in self._winds])
-        self._gust = stds[:, None] * rng.standard_normal((len(self._winds), 3))
+        noise = rng.standard_normal(3 * len(self._gust)).tolist()
+        self._gust = [[s * n for n in noise[3 * i : 3 * i + 3]] for i, s in enumerate(self._std)]
         self._write(base_wrench)
 
     def step(self, rng: np.random.Generator, base_wrench: np.ndarray) -> None:
-        noise = rng.standard_normal((len(self._winds), 3))
-        self._gust = self._decay[:, None] * self._gust + self._kick[:, None] * noise
+        noise = rng.standard_normal(3 * len(self._gust)).tolist()
+        for i, (g, d, k) in enumerate(zip(self._gust, self._decay, self._kick, strict=True)):
+            g[0] = d * g[0] + k * noise[3 * i]
+            g[1] = d * g[1] + k * noise[3 * i + 1]
+            g[2] = d * g[2] + k * noise[3 * i + 2]
         self._write(base_wrench)
 
     def _write(self, base_wrench: np.ndarray) -> None:
-        for i, body in enumerate(self._ids):
-            base_wrench[body, :3] = self._mean[i] + self._gust[i]
+        forces = [[0.0, 0.0, 0.0] for _ in self._bodies]  # winds on one body add up
+        for f, m, g in zip((forces[i] for i in self._of), self._mean, self._gust, strict=True):
+            f[0] += m[0] + g[0]
+            f[1] += m[1] + g[1]
+            f[2] += m[2] + g[2]
+        for body, f in zip(self._bodies, forces, strict=True):
+            base_wrench[body, :3] = f
 
 
 @dataclass(frozen=True)
@@ -163,7 +175,9 @@ class Randomization:
 
     @property
     def active(self) -> bool:
-        return any(tuple(getattr(self, n)) != (1.0, 1.0) for n in ("mass", "inertia", "friction"))
+        return any(
+            _range(getattr(self, n), n) != (1.0, 1.0) for n in ("mass", "inertia", "friction")
+        )
 
 
 class ParameterRandomizer:

@@ -41,17 +41,27 @@ ACTION_MODES = ("torque", "position", "pd_ff")
 
 
 @functools.cache
-def mj_stage_addresses() -> tuple[int, int]:
-    """Addresses of ``mj_step1`` and ``mj_step2`` in the MuJoCo library the bindings loaded."""
+def _mujoco_library() -> ctypes.CDLL:
+    """The MuJoCo shared library the bindings loaded (dlopen returns the same handle)."""
     folder = Path(mujoco.__file__).parent
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         found = sorted(folder.glob(pattern))
         if found:
-            lib = ctypes.CDLL(str(found[0]))
-            return tuple(
-                ctypes.cast(f, ctypes.c_void_p).value for f in (lib.mj_step1, lib.mj_step2)
-            )
+            return ctypes.CDLL(str(found[0]))
     raise RuntimeError(f"no MuJoCo shared library found next to {mujoco.__file__}")
+
+
+@functools.cache
+def mj_stage_addresses() -> tuple[int, int]:
+    """Addresses of ``mj_step1`` and ``mj_step2``."""
+    lib = _mujoco_library()
+    return tuple(ctypes.cast(f, ctypes.c_void_p).value for f in (lib.mj_step1, lib.mj_step2))
+
+
+@functools.cache
+def mju_user_error_address() -> int:
+    """Address of MuJoCo's ``mju_user_error`` handler pointer, for the loop's error hook."""
+    return ctypes.addressof(ctypes.c_void_p.in_dll(_mujoco_library(), "mju_user_error"))
 
 
 @dataclass(frozen=True)
@@ -116,6 +126,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array'")
         self.physics_dt = physics_dt
         self.decimation = decimation
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
         self.action_mode = action_mode
         self.render_mode = render_mode
         self.width, self.height, self.camera = width, height, camera
@@ -127,7 +138,11 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                 "RK4 cannot be split into mj_step1/mj_step2; use Euler or implicitfast"
             )
         self.data = mujoco.MjData(self.model)
-        self._bad_acceleration = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        warn = mujoco.mjtWarning
+        self._blow_ups = [
+            self.data.warning[w]
+            for w in (warn.mjWARN_BADQACC, warn.mjWARN_BADQVEL, warn.mjWARN_BADQPOS)
+        ]
         self._steps = 0
         self.presets: Presets = load_presets(self.robot)
         self.profile = self.presets.resolve(profile)
@@ -170,6 +185,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             self.applied,
             self.saturated,
         )
+        self._loop.set_error_hook(mju_user_error_address())
         self._action_shape = self.action_space.shape
         self._action = np.zeros(self._action_shape)
         self._loop.set_action_map(
@@ -251,22 +267,23 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"action has shape {a.shape}, but {type(self).__name__} in action_mode "
                 f"{self.action_mode!r} expects shape {self._action_shape}"
             )
+        # Validation and clipping first: a refused action must not move the task on.
+        action = self._action  # valid until the next step
+        clipped = self._loop.set_action(a, action)
         self._before_physics()
         if self._wind_on:
             self._wind.step(self.np_random, self._base_wrench)
-        # Validation, clipping and the physics-rate loop run in one compiled call.
-        action = self._action  # valid until the next step
-        status = self._loop.step(a, action)
+        saturated = self._loop.run()
         self._steps += self.decimation
         obs = self._observation()
         info = self._reward_terms(action)
         reward = float(sum(info.values()))
         info["time"] = self._steps * self.physics_dt
-        info["action_clipped"] = bool(status & 1)
-        info["saturated_steps"] = status >> 1
+        info["action_clipped"] = clipped
+        info["saturated_steps"] = saturated
         info["true_state"] = self._true_state()
         terminated = self._terminated()
-        if self._bad_acceleration.number > 0:  # MuJoCo reset the state after a blow-up
+        if any(w.number for w in self._blow_ups):  # MuJoCo reset the state after a blow-up
             info["diverged"] = True
             terminated = True
         truncated = not terminated and self._truncated()
@@ -348,6 +365,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         ``blocks`` maps observation block names to the channels that fill them in order,
         e.g. ``{"gyro": ["gyro[0]", "gyro[1]", "gyro[2]"]}``.
         """
+        if obs.dtype != np.float64 or not obs.flags.c_contiguous:
+            raise ValueError("the observation buffer must be a C-contiguous float64 array")
         channels, slots = [], []
         for block, names in blocks.items():
             b = self.obs_layout[block]
