@@ -3,7 +3,8 @@
 Targets: the ``nominal`` profile costs at most 1.5x the ``ideal`` one, and the env
 (``ideal``: the base env with no hardware effects) adds at most 30 % over a bare Python
 loop of ``mujoco.mj_step`` calls on the same model at the same decimation. Each figure
-is the median over repeats of the mean time per control step.
+is the median over repeats of the mean time per control step, the contenders measured in
+turns.
 """
 
 from __future__ import annotations
@@ -24,15 +25,22 @@ from nocgym.io import write_json_atomic
 RESULTS = Path(__file__).parent / "results" / "env_step.json"
 
 
-def time_per_step(step, n: int, repeats: int) -> float:
-    """Median over repeats of the mean seconds per call of ``step``."""
-    samples = []
+def time_per_step(step, n: int) -> float:
+    """Mean seconds per call of ``step`` over ``n`` calls."""
+    start = time.perf_counter()
+    for _ in range(n):
+        step()
+    return (time.perf_counter() - start) / n
+
+
+def interleaved(contenders: dict, n: int, repeats: int) -> dict[str, float]:
+    """Median seconds per step of each contender, measured in turns so that drifts of the
+    machine (clock, caches, other load) hit all of them alike."""
+    samples: dict[str, list[float]] = {name: [] for name in contenders}
     for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(n):
-            step()
-        samples.append((time.perf_counter() - start) / n)
-    return statistics.median(samples)
+        for name, step in contenders.items():
+            samples[name].append(time_per_step(step, n))
+    return {name: statistics.median(v) for name, v in samples.items()}
 
 
 def bare_loop(decimation: int):
@@ -61,14 +69,14 @@ def env_loop(env):
 
 
 def main(quick: bool = False) -> bool:
-    n, repeats = (2_000, 3) if quick else (20_000, 7)
+    n, repeats = (2_000, 3) if quick else (10_000, 15)
     decimation = JointEnv().decimation
-    us = {"bare_mj_step_loop": time_per_step(bare_loop(decimation), n, repeats) * 1e6}
-    for profile in ("ideal", "nominal", "harsh"):
-        us[f"env_{profile}"] = time_per_step(env_loop(JointEnv(profile=profile)), n, repeats) * 1e6
-    us["gym_make_nominal"] = (
-        time_per_step(env_loop(gym.make("nocgym/Joint-v0", profile="nominal")), n, repeats) * 1e6
-    )
+    contenders = {
+        "bare_mj_step_loop": bare_loop(decimation),
+        **{f"env_{p}": env_loop(JointEnv(profile=p)) for p in ("ideal", "nominal", "harsh")},
+        "gym_make_nominal": env_loop(gym.make("nocgym/Joint-v0", profile="nominal")),
+    }
+    us = {name: t * 1e6 for name, t in interleaved(contenders, n, repeats).items()}
     ratios = {
         "nominal_over_ideal": us["env_nominal"] / us["env_ideal"],
         "env_ideal_over_bare": us["env_ideal"] / us["bare_mj_step_loop"],

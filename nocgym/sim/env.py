@@ -283,7 +283,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         info["saturated_steps"] = saturated
         info["true_state"] = self._true_state()
         terminated = self._terminated()
-        if any(w.number for w in self._blow_ups):  # MuJoCo reset the state after a blow-up
+        acc, vel, pos = self._blow_ups
+        if acc.number or vel.number or pos.number:  # MuJoCo reset the state after a blow-up
             info["diverged"] = True
             terminated = True
         truncated = not terminated and self._truncated()
