@@ -576,7 +576,6 @@ class HardwareLoop {
     return total;
   }
 
-  int64_t step_count() const { return step_count_; }
   // Per actuator since reset: the sum over physics steps of |y v|, its output times its
   // actuator velocity (times the physics step: the work, J), and its largest |output|.
   std::vector<double> work() const { return work_; }
@@ -762,7 +761,6 @@ PYBIND11_MODULE(_hardware, m) {
       .def("set_action", &HardwareLoop::set_action)
       .def("set_error_hook", &HardwareLoop::set_error_hook)
       .def("run", &HardwareLoop::run)
-      .def_property_readonly("step_count", &HardwareLoop::step_count)
       .def_property_readonly("actuator_work", &HardwareLoop::work)
       .def_property_readonly("actuator_peak", &HardwareLoop::peak)
       .def_property_readonly("dropped", &HardwareLoop::dropped);

@@ -488,7 +488,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                     fd_of = first[src] + j
                 label = name if dim == 1 else f"{name}[{j}]"
                 index = len(channels)
-                channels.append(_Channel(label, name, j, model, leader))
+                channels.append(_Channel(label, name, model, leader))
                 # All components of a sensor (or of one frame) lose a frame together.
                 share = leader if leader != index else -1
                 params.append(model.to_kernel(dt, int(m.sensor_adr[s]) + j, fd_of, share))
@@ -531,6 +531,5 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
 class _Channel:
     name: str
     sensor: str
-    component: int
     model: SensorModel
     delay_from: int  # channel whose delay draw (and lost frames) this one shares
