@@ -39,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -142,6 +143,21 @@ def _gomp_loaded() -> bool:
         return False
 
 
+def _cpu_busy_s() -> float:
+    """Busy CPU seconds of the whole machine so far (all cores, from /proc/stat)."""
+    try:
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    except OSError:
+        return float("nan")
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def _own_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _child(nodes: int, threads: int, repeats: int, dt: float) -> dict:
     """The measurement, run by the peer venv's python."""
     import crocoddyl
@@ -186,7 +202,11 @@ def _child(nodes: int, threads: int, repeats: int, dt: float) -> dict:
 
     for _ in range(WARMUP):
         one_iteration()
+    busy0, own0, wall0 = _cpu_busy_s(), _own_cpu_s(), time.perf_counter()
     runs = [one_iteration() for _ in range(repeats)]
+    wall = time.perf_counter() - wall0
+    other = max(0.0, (_cpu_busy_s() - busy0) - (_own_cpu_s() - own0))
+    other_share = other / (wall * (os.cpu_count() or 1))
     times = [t for t, _ in runs]
 
     def timed(fn) -> float:
@@ -232,8 +252,11 @@ def _child(nodes: int, threads: int, repeats: int, dt: float) -> dict:
     )
     if thread_check:
         note += f"; {thread_check['speedup_vs_one_thread']:.2f}x over one thread"
-    if max(load_before) > 0.5:
-        note += f"; load average before the run {load_before[0]:.2f} (other work on the machine)"
+    if other_share > 0.05:
+        note += (
+            f"; other processes took {100 * other_share:.0f} % of the machine's CPU while "
+            "timing, which slows the threaded solve most"
+        )
 
     return {
         "peer": "crocoddyl SolverFDDP",
@@ -272,6 +295,7 @@ def _child(nodes: int, threads: int, repeats: int, dt: float) -> dict:
             "libgomp_loaded": gomp,
             "cpu_count": os.cpu_count(),
             "load_average_before": list(load_before),
+            "other_cpu_share_while_timing": other_share,
             "check": thread_check,
             "note": note,
         },
