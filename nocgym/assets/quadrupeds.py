@@ -165,6 +165,11 @@ def _foot_sphere(urdf: Path, link: str) -> tuple[np.ndarray, float]:
     raise ValueError(f"the URDF {urdf.name} has no collision sphere on link {link!r}")
 
 
+def foot_centre(robot: str, link: str) -> np.ndarray:
+    """Centre of a foot sphere in its link's frame [m] (from the URDF)."""
+    return _foot_sphere(urdf_path(robot), link)[0]
+
+
 def foot_radius(robot: str) -> float:
     """Radius of the robot's foot spheres [m] (from the URDF)."""
     spec = _spec(robot)

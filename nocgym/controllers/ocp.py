@@ -57,6 +57,12 @@ class Solution:
         """The node whose interval holds time ``t`` [s after the solve]."""
         return int(min(max(t / self.dt + 1e-9, 0), len(self.inputs) - 1))
 
+    def state(self, t: float) -> np.ndarray:
+        """The planned state at time ``t`` [s after the solve] (linear between nodes)."""
+        s = min(max(t / self.dt, 0.0), len(self.states) - 1.0)
+        k = min(int(s), len(self.states) - 2)
+        return self.states[k] + (s - k) * (self.states[k + 1] - self.states[k])
+
     def control(self, t: float, x: np.ndarray) -> np.ndarray:
         """The policy's input at time ``t`` after the solve for the state ``x``."""
         k = self.node(t)
@@ -182,6 +188,10 @@ class OptimalControlProblem:
         alpha_decay: float = 2.0,
     ) -> None:
         self.solver.set_options(max_iterations, tolerance, max_line_search, alpha_decay)
+
+    def set_threads(self, threads: int) -> None:
+        """Threads for the sensitivities and the cost quadratization (per node, OpenMP)."""
+        self.solver.set_threads(int(threads))
 
     # -- initial policies (thesis Algorithm 2) ------------------------------------------
     def lqr(self, x: Any, u: Any, Q: Any = None, R: Any = None) -> tuple[np.ndarray, np.ndarray]:

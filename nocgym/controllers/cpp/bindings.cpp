@@ -6,6 +6,7 @@
 
 #include "ballbot.hpp"
 #include "models.hpp"
+#include "quadruped.hpp"
 #include "solver.hpp"
 
 namespace py = pybind11;
@@ -73,6 +74,7 @@ struct SolverIface {
                                             const RowMat& Q, const RowMat& R) const = 0;
   virtual double cost(const RowMat& xs, const RowMat& us) const = 0;
   virtual double rollout(const VectorXd& x0) = 0;
+  virtual void set_threads(int n) = 0;
 };
 
 template <int NX, int NU>
@@ -250,6 +252,11 @@ struct SolverImpl : SolverIface {
     return s.trajectory_cost(xv, uv);
   }
   double rollout(const VectorXd& x0) override { return s.rollout(x_of(x0, "x0")); }
+  void set_threads(int n) override {
+    if (n < 1) throw std::invalid_argument("threads must be >= 1");
+    s.model->reserve_threads(n);
+    s.threads = n;
+  }
 };
 
 std::unique_ptr<SolverIface> make_solver(std::shared_ptr<ModelBase> model, int N, double dt,
@@ -347,6 +354,79 @@ PYBIND11_MODULE(_nmpc, m) {
       .def(py::init<MatrixXd, MatrixXd, VectorXd, bool, int>(), py::arg("A"), py::arg("B"),
            py::arg("c"), py::arg("discrete") = true, py::arg("nq") = 0);
 
+  py::class_<ContactSpec>(m, "ContactModel",
+                          "Smooth contact of eq. 3.34: n k exp(-alpha_k h) - d sig(-alpha_d h) "
+                          "p_dot, h the foot's height above the ground plane.")
+      .def(py::init([](double k, double ak, double d, double ad) {
+             return ContactSpec{k, ak, d, ad};
+           }),
+           py::arg("stiffness"), py::arg("stiffness_sharpness"), py::arg("damping"),
+           py::arg("damping_sharpness"))
+      .def_readonly("stiffness", &ContactSpec::stiffness)
+      .def_readonly("stiffness_sharpness", &ContactSpec::stiffness_sharpness)
+      .def_readonly("damping", &ContactSpec::damping)
+      .def_readonly("damping_sharpness", &ContactSpec::damping_sharpness);
+  py::class_<QuadrupedModel, ModelBase, std::shared_ptr<QuadrupedModel>>(m, "QuadrupedModel")
+      .def(py::init([](const std::vector<int>& parents, const std::vector<std::string>& types,
+                       const std::vector<Eigen::Vector3d>& axes,
+                       const std::vector<Eigen::Matrix3d>& rotations,
+                       const std::vector<Eigen::Vector3d>& translations,
+                       const std::vector<double>& masses,
+                       const std::vector<Eigen::Vector3d>& coms,
+                       const std::vector<Eigen::Matrix3d>& inertias,
+                       const std::vector<int>& foot_joints,
+                       const std::vector<Eigen::Vector3d>& foot_offsets, double foot_radius,
+                       double gravity, const ContactSpec& contact) {
+             const size_t n = parents.size();
+             if (types.size() != n || axes.size() != n || rotations.size() != n ||
+                 translations.size() != n || masses.size() != n || coms.size() != n ||
+                 inertias.size() != n)
+               throw std::invalid_argument("QuadrupedModel: one entry per joint in every list");
+             if (foot_joints.size() != foot_offsets.size())
+               throw std::invalid_argument("QuadrupedModel: one offset per foot joint");
+             std::vector<JointSpec> joints;
+             for (size_t i = 0; i < n; ++i)
+               joints.push_back({parents[i], types[i], axes[i], rotations[i], translations[i],
+                                 masses[i], coms[i], inertias[i]});
+             std::vector<std::pair<int, Eigen::Vector3d>> feet;
+             for (size_t i = 0; i < foot_joints.size(); ++i)
+               feet.emplace_back(foot_joints[i], foot_offsets[i]);
+             return std::make_shared<QuadrupedModel>(joints, feet, foot_radius, gravity, contact);
+           }),
+           py::arg("parents"), py::arg("types"), py::arg("axes"), py::arg("rotations"),
+           py::arg("translations"), py::arg("masses"), py::arg("coms"), py::arg("inertias"),
+           py::arg("foot_joints"), py::arg("foot_offsets"), py::arg("foot_radius"),
+           py::arg("gravity"), py::arg("contact"))
+      .def_property("contact", &QuadrupedModel::contact, &QuadrupedModel::set_contact)
+      .def_property_readonly("ground_normal", &QuadrupedModel::ground_normal)
+      .def_property_readonly("ground_offsets", &QuadrupedModel::ground_offsets)
+      .def_property_readonly("mass", &QuadrupedModel::mass)
+      .def_property_readonly("feet", &QuadrupedModel::feet)
+      .def(
+          "set_ground",
+          [](QuadrupedModel& self, const Eigen::Vector3d& normal, const py::object& offsets) {
+            self.set_ground(normal, py::isinstance<py::float_>(offsets) ||
+                                            py::isinstance<py::int_>(offsets)
+                                        ? VectorXd::Constant(1, offsets.cast<double>())
+                                        : offsets.cast<VectorXd>());
+          },
+          py::arg("normal"), py::arg("offsets"),
+          "The ground the contact model sees: normal . p = offset under each foot (one "
+          "offset: one plane).")
+      .def(
+          "contact_forces",
+          [](const QuadrupedModel& self, const VectorXd& x, bool derivatives) -> py::object {
+            if (!derivatives) return py::cast(self.contact_forces(x, nullptr));
+            MatrixXd dF;
+            MatrixXd F = self.contact_forces(x, &dF);
+            return py::make_tuple(F, dF);
+          },
+          py::arg("x"), py::arg("derivatives") = false,
+          "Foot forces (world, one row per foot); with derivatives also d vec(F)/dx.")
+      .def("foot_positions", &QuadrupedModel::foot_positions, py::arg("x"))
+      .def("configuration", &QuadrupedModel::configuration, py::arg("x"),
+           "Pinocchio's (q, v) of a state (quaternion x, y, z, w).");
+
   m.def(
       "ballbot_flow",
       [](const VectorXd& p, const VectorXd& x, const VectorXd& u) {
@@ -402,5 +482,7 @@ PYBIND11_MODULE(_nmpc, m) {
       .def("step", &SolverIface::step, py::arg("x"), py::arg("u"))
       .def("lqr", &SolverIface::lqr, py::arg("x"), py::arg("u"), py::arg("Q"), py::arg("R"))
       .def("cost", &SolverIface::cost, py::arg("states"), py::arg("inputs"))
-      .def("rollout", &SolverIface::rollout, py::arg("x0"));
+      .def("rollout", &SolverIface::rollout, py::arg("x0"))
+      .def("set_threads", &SolverIface::set_threads, py::arg("threads"),
+           "Threads for the sensitivities and the cost (OpenMP).");
 }

@@ -27,6 +27,8 @@ struct ModelBase {
   virtual VectorXd flow_dyn(const VectorXd& x, const VectorXd& u) const = 0;
   virtual void jacobian_dyn(const VectorXd& x, const VectorXd& u, MatrixXd& A,
                             MatrixXd& B) const = 0;
+  // Called before a solver evaluates the model from n threads at once.
+  virtual void reserve_threads(int n) const { (void)n; }
   // Jacobians by central differences instead of the analytic ones (for comparison).
   bool finite_differences = false;
   double fd_step = 1e-6;
@@ -48,6 +50,20 @@ struct Model : ModelBase {
     } else {
       analytic_jacobian(x, u, A, B);
     }
+  }
+
+  // The flow and its Jacobians at one point: models whose Jacobian pass yields the flow
+  // (pinocchio's ABA derivatives) override it to evaluate the dynamics once.
+  virtual void flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, MatB& B) const {
+    flow(x, u, xdot);
+    jacobian(x, u, A, B);
+  }
+
+  // Rows [0, nq) of the flow, the position rates (and of A and B if given): symplectic
+  // Euler needs only these at its second point, which spares models the dynamics there.
+  virtual void position_rate(const X& x, const U& u, X& xdot, MatA* A, MatB* B) const {
+    flow(x, u, xdot);
+    if (A) jacobian(x, u, *A, *B);
   }
 
   void fd_jacobian(const X& x, const U& u, MatA& A, MatB& B) const {
@@ -133,6 +149,7 @@ struct DynamicAdapter : Model<Dynamic, Dynamic> {
   int nq() const override { return inner->nq(); }
   bool discrete() const override { return inner->discrete(); }
   std::string name() const override { return inner->name(); }
+  void reserve_threads(int n) const override { inner->reserve_threads(n); }
   void flow(const X& x, const U& u, X& xdot) const override { xdot = inner->flow_dyn(x, u); }
   void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
     MatrixXd a, b;

@@ -100,6 +100,7 @@ class Solver {
   int max_iterations = 5;
   double tolerance = 1e-3;  // converged when max |feedforward increment| is below
   int max_line_search = 10;
+  int threads = 1;  // for the sensitivities and the cost quadratization
   double alpha_decay = 2.0;
   double merit_defect_weight = 1e3;
   // -- solution: u = us[k] + K[k] (x - xs[k]) --------------------------------------------
@@ -601,28 +602,33 @@ class Solver {
       case Integrator::SymplecticEuler: {
         // v+ = v + h f_v(q, v, u), then q+ = q + h f_q(q, v+).
         const int nq = model->nq(), nv = nx - nq;
-        model->flow(x, u, f);
-        X y = x;
+        X y = x, g(nx);
+        if (!a) {
+          model->flow(x, u, f);
+          y.tail(nv) += h * f.tail(nv);
+          model->position_rate(y, u, g, nullptr, nullptr);
+          xn = y;
+          xn.head(nq) += h * g.head(nq);
+          return;
+        }
+        MatA fx(nx, nx), gx(nx, nx);
+        MatB fu(nx, nu), gu(nx, nu);
+        model->flow_jacobian(x, u, f, fx, fu);
         y.tail(nv) += h * f.tail(nv);
-        X g(nx);
-        model->flow(y, u, g);
+        model->position_rate(y, u, g, &gx, &gu);
         xn = y;
         xn.head(nq) += h * g.head(nq);
-        if (a) {
-          MatA fx(nx, nx), gx(nx, nx);
-          MatB fu(nx, nu), gu(nx, nu);
-          model->jacobian(x, u, fx, fu);
-          model->jacobian(y, u, gx, gu);
-          // Rows of y = (q, v+): dy/dx, dy/du.
-          MatA dy = MatA::Identity(nx, nx);
-          dy.bottomRows(nv) += h * fx.bottomRows(nv);
-          MatB dyu = MatB::Zero(nx, nu);
-          dyu.bottomRows(nv) = h * fu.bottomRows(nv);
-          *a = dy;
-          *b = dyu;
-          a->topRows(nq) += h * gx.topRows(nq) * dy;
-          b->topRows(nq) += h * (gx.topRows(nq) * dyu + gu.topRows(nq));
-        }
+        // Rows of y = (q, v+): dy/dx = I + h [0; f_v,x], dy/du = h [0; f_v,u].
+        a->setIdentity();
+        a->bottomRows(nv) += h * fx.bottomRows(nv);
+        b->setZero();
+        b->bottomRows(nv) = h * fu.bottomRows(nv);
+        // q+ rows: [I 0] + h g_q,x dy/dx, where only g_q's velocity columns meet the
+        // non-identity rows of dy/dx.
+        a->topRows(nq) += h * gx.topRows(nq);
+        a->topRows(nq).noalias() += (h * h) * gx.topRightCorner(nq, nv) * fx.bottomRows(nv);
+        b->topRows(nq) = h * gu.topRows(nq);
+        b->topRows(nq).noalias() += (h * h) * gx.topRightCorner(nq, nv) * fu.bottomRows(nv);
         return;
       }
       case Integrator::Discrete:
@@ -651,8 +657,10 @@ class Solver {
   // Linear model xs[k+1] + dx[k+1] = f(xs[k], us[k]) + A dx + B du (with defects for GNMS)
   // and the quadratic cost model along (xs, us).
   void linearize(bool defects) {
-    X xn(nx);
+    // The nodes are independent here (the thesis's parallel sensitivities).
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
     for (int k = 0; k < N; ++k) {
+      X xn(nx);
       step(xs[k], us[k], xn, &A[k], &B[k]);
       if (defects) d[k] = xn - xs[k + 1];
       quadratize(k, xs[k], &us[k]);

@@ -1,0 +1,412 @@
+// QuadrupedModel on pinocchio: ABA and its analytical derivatives, the contact model of
+// eq. 3.34 at the feet and its exact derivatives, and the Z-Y-X Euler-angle base pose.
+#include "quadruped.hpp"
+
+#include <pinocchio/algorithm/aba-derivatives.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics-derivatives.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/spatial.hpp>
+
+#include <cmath>
+#include <stdexcept>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace nocgym {
+
+namespace pin = pinocchio;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
+using Mat6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+namespace {
+
+Matrix3d skew(const Vector3d& v) {
+  Matrix3d s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+
+// R = Rz(yaw) Ry(pitch) Rx(roll) and its partial derivatives.
+struct EulerZYX {
+  double cr, sr, cp, sp, cy, sy;
+  Matrix3d Rx, Ry, Rz, R;
+  explicit EulerZYX(const Vector3d& e)
+      : cr(std::cos(e[0])), sr(std::sin(e[0])), cp(std::cos(e[1])), sp(std::sin(e[1])),
+        cy(std::cos(e[2])), sy(std::sin(e[2])) {
+    Rx << 1, 0, 0, 0, cr, -sr, 0, sr, cr;
+    Ry << cp, 0, sp, 0, 1, 0, -sp, 0, cp;
+    Rz << cy, -sy, 0, sy, cy, 0, 0, 0, 1;
+    R = Rz * Ry * Rx;
+  }
+  // Body angular velocity w = T de/dt; its inverse maps w to the angle rates.
+  Matrix3d T() const {
+    Matrix3d t;
+    t << 1, 0, -sp, 0, cr, sr * cp, 0, -sr, cr * cp;
+    return t;
+  }
+  Matrix3d Tinv() const {
+    const double tp = sp / cp;
+    Matrix3d t;
+    t << 1, sr * tp, cr * tp, 0, cr, -sr, 0, sr / cp, cr / cp;
+    return t;
+  }
+  // d(Tinv w)/de (3 x 3).
+  Matrix3d dTinv_w(const Vector3d& w) const {
+    const double tp = sp / cp, sec2 = 1 / (cp * cp);
+    const double a = sr * w[1] + cr * w[2], b = cr * w[1] - sr * w[2];
+    Matrix3d d;
+    d << b * tp, a * sec2, 0,  //
+        -a, 0, 0,              //
+        b / cp, a * sp * sec2, 0;
+    return d;
+  }
+  // d(R v)/de (3 x 3): dR/droll = R [ex], dR/dpitch = R [Rx' ey], dR/dyaw = [ez] R.
+  Matrix3d dR_v(const Vector3d& v) const {
+    Matrix3d d;
+    d.col(0) = R * Vector3d::UnitX().cross(v);
+    d.col(1) = R * (Rx.transpose() * Vector3d::UnitY()).cross(v);
+    d.col(2) = Vector3d::UnitZ().cross(R * v);
+    return d;
+  }
+};
+
+double sigmoid(double z) { return 1 / (1 + std::exp(-z)); }
+
+}  // namespace
+
+struct QuadrupedModel::Impl {
+  pin::Model model;
+  mutable std::vector<pin::Data> data;
+  VectorXd tau;  // scratch
+  pin::Data& local() const {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num();
+#else
+    const int t = 0;
+#endif
+    return data[std::min<size_t>(t, data.size() - 1)];
+  }
+};
+
+QuadrupedModel::QuadrupedModel(const std::vector<JointSpec>& joints,
+                               const std::vector<std::pair<int, Vector3d>>& feet,
+                               double foot_radius, double gravity, const ContactSpec& contact)
+    : impl_(std::make_unique<Impl>()), feet_(feet), radius_(foot_radius) {
+  if (joints.empty() || joints[0].type != "free" || joints[0].parent != 0)
+    throw std::invalid_argument("QuadrupedModel: joint 1 must be the free flyer on the world");
+  pin::Model& m = impl_->model;
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const JointSpec& j = joints[i];
+    if (j.parent < 0 || j.parent > (int)i)
+      throw std::invalid_argument("QuadrupedModel: joint " + std::to_string(i + 1) +
+                                  " has parent " + std::to_string(j.parent) +
+                                  ", which is not an earlier joint");
+    if (i > 0 && j.type == "free")
+      throw std::invalid_argument("QuadrupedModel: only joint 1 may be a free flyer");
+    if (!(j.mass >= 0)) throw std::invalid_argument("QuadrupedModel: a body mass is negative");
+    const pin::SE3 placement(j.rotation, j.translation);
+    const std::string name = "joint" + std::to_string(i + 1);
+    pin::JointIndex id;
+    if (j.type == "free")
+      id = m.addJoint(j.parent, pin::JointModelFreeFlyer(), placement, name);
+    else if (j.type == "rx")
+      id = m.addJoint(j.parent, pin::JointModelRX(), placement, name);
+    else if (j.type == "ry")
+      id = m.addJoint(j.parent, pin::JointModelRY(), placement, name);
+    else if (j.type == "rz")
+      id = m.addJoint(j.parent, pin::JointModelRZ(), placement, name);
+    else if (j.type == "revolute")
+      id = m.addJoint(j.parent, pin::JointModelRevoluteUnaligned(j.axis.normalized()), placement,
+                      name);
+    else
+      throw std::invalid_argument("QuadrupedModel: unknown joint type '" + j.type +
+                                  "' (free, rx, ry, rz, revolute)");
+    m.appendBodyToJoint(id, pin::Inertia(j.mass, j.com, j.inertia), pin::SE3::Identity());
+  }
+  if (m.nq != m.nv + 1)
+    throw std::invalid_argument("QuadrupedModel: only the free flyer may have nq != nv");
+  m.gravity.linear(Vector3d(0, 0, -gravity));
+  nv_ = m.nv;
+  for (const auto& [parent, r] : feet_)
+    if (parent < 1 || parent >= m.njoints)
+      throw std::invalid_argument("QuadrupedModel: a foot's parent joint " +
+                                  std::to_string(parent) + " is not in the model");
+  if (!(foot_radius >= 0)) throw std::invalid_argument("QuadrupedModel: foot radius < 0");
+  set_contact(contact);
+  offsets_ = VectorXd::Zero(feet_.size());
+  impl_->data.emplace_back(m);
+  impl_->tau = VectorXd::Zero(nv_);
+}
+
+QuadrupedModel::~QuadrupedModel() = default;
+
+void QuadrupedModel::reserve_threads(int n) const {
+  while ((int)impl_->data.size() < n) impl_->data.emplace_back(impl_->model);
+}
+
+void QuadrupedModel::set_ground(const Vector3d& normal, const VectorXd& offsets) {
+  const double n = normal.norm();
+  if (!(n > 0) || !normal.allFinite() || !offsets.allFinite())
+    throw std::invalid_argument("ground: the normal must be non-zero and the offsets finite");
+  if (offsets.size() != 1 && offsets.size() != (long)feet_.size())
+    throw std::invalid_argument("ground: one offset, or one per foot (" +
+                                std::to_string(feet_.size()) + ")");
+  normal_ = normal / n;
+  offsets_ = offsets.size() == 1 ? VectorXd::Constant(feet_.size(), offsets[0]) : offsets;
+  offsets_ /= n;
+}
+
+void QuadrupedModel::set_contact(const ContactSpec& c) {
+  if (!(c.stiffness >= 0 && c.damping >= 0 && c.stiffness_sharpness > 0 &&
+        c.damping_sharpness > 0 && std::isfinite(c.stiffness) && std::isfinite(c.damping)))
+    throw std::invalid_argument(
+        "contact: stiffness and damping must be finite and >= 0, the sharpness values > 0");
+  contact_ = c;
+}
+
+double QuadrupedModel::mass() const {
+  double m = 0;
+  for (const auto& in : impl_->model.inertias) m += in.mass();
+  return m;
+}
+
+void QuadrupedModel::check(const X& x, const U& u) const {
+  if (x.size() != nx() || u.size() != nu())
+    throw std::invalid_argument("quadruped: state must have " + std::to_string(nx()) +
+                                " entries and input " + std::to_string(nu()));
+}
+
+std::pair<VectorXd, VectorXd> QuadrupedModel::configuration(const VectorXd& x) const {
+  if (x.size() != nx())
+    throw std::invalid_argument("quadruped: state must have " + std::to_string(nx()) +
+                                " entries");
+  const EulerZYX e(x.segment<3>(3));
+  VectorXd q(nv_ + 1);
+  q.head<3>() = x.head<3>();
+  q.segment<4>(3) = Eigen::Quaterniond(e.R).coeffs();  // x, y, z, w
+  q.tail(nv_ - 6) = x.segment(6, nv_ - 6);
+  return {q, x.tail(nv_)};
+}
+
+namespace {
+
+// Per-foot kinematics at (q, v) after pinocchio's forward kinematics.
+struct Foot {
+  Vector3d p, pdot;  // world centre and its velocity
+  Matrix3d R;        // of the parent joint
+  Vector3d r;        // the centre in the parent joint's frame
+  int joint;
+};
+
+}  // namespace
+
+// Forces (world) of one foot: lambda = n k exp(-alpha_k h) - d sig(-alpha_d h) pdot.
+static Vector3d contact_force(const ContactSpec& c, const Vector3d& n, double h,
+                              const Vector3d& pdot, Vector3d* dF_dh, double* sig) {
+  const double spring = c.stiffness * std::exp(-c.stiffness_sharpness * h);
+  const double s = sigmoid(-c.damping_sharpness * h);
+  if (dF_dh) {
+    *dF_dh = -c.stiffness_sharpness * spring * n +
+             c.damping_sharpness * c.damping * s * (1 - s) * pdot;
+    *sig = s;
+  }
+  return spring * n - c.damping * s * pdot;
+}
+
+void QuadrupedModel::flow(const X& x, const U& u, X& xdot) const {
+  check(x, u);
+  const pin::Model& m = impl_->model;
+  pin::Data& d = impl_->local();
+  const auto [q, v] = configuration(x);
+  pin::forwardKinematics(m, d, q, v);
+  std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> fext(m.njoints, pin::Force::Zero());
+  for (size_t i = 0; i < feet_.size(); ++i) {
+    const auto& [j, r] = feet_[i];
+    const pin::SE3& M = d.oMi[j];
+    const Vector3d p = M.act(r);
+    const pin::Motion& nu = d.v[j];
+    const Vector3d pdot = M.rotation() * (nu.linear() + nu.angular().cross(r));
+    const double h = normal_.dot(p) - offsets_[i] - radius_;
+    const Vector3d F = contact_force(contact_, normal_, h, pdot, nullptr, nullptr);
+    const Vector3d f = M.rotation().transpose() * F;
+    fext[j] += pin::Force(f, r.cross(f));
+  }
+  VectorXd tau = VectorXd::Zero(nv_);
+  tau.tail(nv_ - 6) = u;
+  pin::aba(m, d, q, v, tau, fext, pin::Convention::LOCAL);
+  const EulerZYX e(x.segment<3>(3));
+  xdot.resize(nx());
+  xdot.head<3>() = e.R * v.head<3>();
+  xdot.segment<3>(3) = e.Tinv() * v.segment<3>(3);
+  xdot.segment(6, nv_ - 6) = v.tail(nv_ - 6);
+  xdot.tail(nv_) = d.ddq;
+}
+
+void QuadrupedModel::position_rate(const X& x, const U& u, X& xdot, MatA* A, MatB* B) const {
+  check(x, u);
+  const int n = nv_;
+  const EulerZYX e(x.segment<3>(3));
+  const Vector3d vl = x.segment<3>(n), w = x.segment<3>(n + 3);
+  xdot.resize(nx());
+  xdot.head<3>() = e.R * vl;
+  xdot.segment<3>(3) = e.Tinv() * w;
+  xdot.segment(6, n - 6) = x.segment(n + 6, n - 6);
+  if (!A) return;
+  A->setZero(nx(), nx());
+  B->setZero(nx(), nu());
+  A->block<3, 3>(0, 3) = e.dR_v(vl);
+  A->block<3, 3>(0, n) = e.R;
+  A->block<3, 3>(3, 3) = e.dTinv_w(w);
+  A->block<3, 3>(3, n + 3) = e.Tinv();
+  A->block(6, n + 6, n - 6, n - 6).setIdentity();
+}
+
+void QuadrupedModel::analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const {
+  X f;
+  flow_jacobian(x, u, f, A, B);
+}
+
+void QuadrupedModel::flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, MatB& B) const {
+  if (finite_differences) {
+    flow(x, u, xdot);
+    fd_jacobian(x, u, A, B);
+    return;
+  }
+  check(x, u);
+  const pin::Model& m = impl_->model;
+  pin::Data& d = impl_->local();
+  const int n = nv_;
+  const auto [q, v] = configuration(x);
+  const VectorXd zero = VectorXd::Zero(n);
+  // Kinematics and their derivatives (data.J, data.dVdq) for the feet.
+  pin::computeForwardKinematicsDerivatives(m, d, q, v, zero);
+  std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> fext(m.njoints, pin::Force::Zero());
+  MatrixXd Cq = MatrixXd::Zero(n, n), Cv = MatrixXd::Zero(n, n);
+  Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
+  Mat3X Jp(3, n), dpdot_dq(3, n);
+  for (size_t i = 0; i < feet_.size(); ++i) {
+    const auto& [j, r] = feet_[i];
+    const pin::SE3& M = d.oMi[j];
+    const Matrix3d& R = M.rotation();
+    const Vector3d p = M.act(r);
+    const pin::Motion& nu = d.v[j];
+    const Vector3d wl = nu.linear() + nu.angular().cross(r);  // point velocity, joint frame
+    const Vector3d pdot = R * wl;
+    const double h = normal_.dot(p) - offsets_[i] - radius_;
+    Vector3d dF_dh;
+    double sig;
+    const Vector3d F = contact_force(contact_, normal_, h, pdot, &dF_dh, &sig);
+    const Vector3d f = R.transpose() * F;
+    fext[j] += pin::Force(f, r.cross(f));
+    // Point Jacobian (world axes) and the point velocity's derivative in q.
+    Jl.setZero();
+    pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
+    dnu_dq.setZero();
+    dnu_dv.setZero();
+    pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
+    const Matrix3d rx = skew(r);
+    Jp.noalias() = R * (Jl.topRows<3>() - rx * Jl.bottomRows<3>());
+    dpdot_dq.noalias() = R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() -
+                              skew(wl) * Jl.bottomRows<3>());
+    // dF/dq = dF/dh n' Jp - d sig dpdot/dq; dF/dv = -d sig Jp. The generalized force is
+    // Jp' F; pinocchio's derivative holds f fixed in the joint frame, so the rotation of a
+    // world-fixed F adds R [f]x J_ang.
+    const Eigen::RowVectorXd dh = normal_.transpose() * Jp;
+    Mat3X dF_dq = dF_dh * dh - contact_.damping * sig * dpdot_dq;
+    dF_dq.noalias() += R * skew(f) * Jl.bottomRows<3>();
+    Cq.noalias() += Jp.transpose() * dF_dq;
+    Cv.noalias() -= contact_.damping * sig * (Jp.transpose() * Jp);
+  }
+  VectorXd tau = VectorXd::Zero(n);
+  tau.tail(n - 6) = u;
+  pin::computeABADerivatives(m, d, q, v, tau, fext);
+  // Pinocchio fills the upper triangle of M^-1.
+  MatrixXd Minv = d.Minv.triangularView<Eigen::Upper>();
+  Minv.triangularView<Eigen::StrictlyLower>() = Minv.transpose();
+  // Tangent-space perturbations of pinocchio's q from the state's: the translation is
+  // local (R' dp), the rotation local (T de), the joints as they are.
+  const EulerZYX e(x.segment<3>(3));
+  A.setZero(nx(), nx());
+  B.setZero(nx(), nu());
+  A.block<3, 3>(0, 3) = e.dR_v(v.head<3>());
+  A.block<3, 3>(0, n) = e.R;
+  A.block<3, 3>(3, 3) = e.dTinv_w(v.segment<3>(3));
+  A.block<3, 3>(3, n + 3) = e.Tinv();
+  A.block(6, n + 6, n - 6, n - 6).setIdentity();
+  MatrixXd da_dq = d.ddq_dq;
+  da_dq.noalias() += Minv * Cq;
+  auto Aq = A.bottomLeftCorner(n, n);
+  Aq.leftCols<3>().noalias() = da_dq.leftCols<3>() * e.R.transpose();
+  Aq.middleCols<3>(3).noalias() = da_dq.middleCols<3>(3) * e.T();
+  Aq.rightCols(n - 6) = da_dq.rightCols(n - 6);
+  auto Av = A.bottomRightCorner(n, n);
+  Av = d.ddq_dv;
+  Av.noalias() += Minv * Cv;
+  B.bottomRows(n) = Minv.rightCols(n - 6);
+  xdot.resize(nx());
+  xdot.head<3>() = e.R * v.head<3>();
+  xdot.segment<3>(3) = e.Tinv() * v.segment<3>(3);
+  xdot.segment(6, n - 6) = v.tail(n - 6);
+  xdot.tail(n) = d.ddq;
+}
+
+MatrixXd QuadrupedModel::foot_positions(const VectorXd& x) const {
+  const pin::Model& m = impl_->model;
+  pin::Data& d = impl_->local();
+  const auto [q, v] = configuration(x);
+  pin::forwardKinematics(m, d, q);
+  MatrixXd P(feet_.size(), 3);
+  for (size_t i = 0; i < feet_.size(); ++i)
+    P.row(i) = d.oMi[feet_[i].first].act(feet_[i].second).transpose();
+  return P;
+}
+
+MatrixXd QuadrupedModel::contact_forces(const VectorXd& x, MatrixXd* dF_dx) const {
+  const pin::Model& m = impl_->model;
+  pin::Data& d = impl_->local();
+  const int n = nv_;
+  const auto [q, v] = configuration(x);
+  pin::computeForwardKinematicsDerivatives(m, d, q, v, VectorXd::Zero(n));
+  const EulerZYX e(x.segment<3>(3));
+  MatrixXd F(feet_.size(), 3);
+  if (dF_dx) dF_dx->setZero(3 * feet_.size(), nx());
+  Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
+  for (size_t i = 0; i < feet_.size(); ++i) {
+    const auto& [j, r] = feet_[i];
+    const pin::SE3& M = d.oMi[j];
+    const Matrix3d& R = M.rotation();
+    const pin::Motion& nu = d.v[j];
+    const Vector3d wl = nu.linear() + nu.angular().cross(r);
+    const Vector3d pdot = R * wl;
+    const double h = normal_.dot(M.act(r)) - offsets_[i] - radius_;
+    Vector3d dF_dh;
+    double sig;
+    F.row(i) = contact_force(contact_, normal_, h, pdot, &dF_dh, &sig).transpose();
+    if (!dF_dx) continue;
+    Jl.setZero();
+    pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
+    dnu_dq.setZero();
+    dnu_dv.setZero();
+    pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
+    const Matrix3d rx = skew(r);
+    const Mat3X Jp = R * (Jl.topRows<3>() - rx * Jl.bottomRows<3>());
+    const Mat3X dpdot_dq =
+        R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() - skew(wl) * Jl.bottomRows<3>());
+    const Mat3X dq = dF_dh * (normal_.transpose() * Jp) - contact_.damping * sig * dpdot_dq;
+    auto rows = dF_dx->middleRows(3 * i, 3);
+    rows.leftCols<3>() = dq.leftCols<3>() * e.R.transpose();
+    rows.middleCols<3>(3) = dq.middleCols<3>(3) * e.T();
+    rows.middleCols(6, n - 6) = dq.rightCols(n - 6);
+    rows.rightCols(n) = -contact_.damping * sig * Jp;
+  }
+  return F;
+}
+
+}  // namespace nocgym
