@@ -7,7 +7,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import nocgym
 from nocgym.controllers.mpc import MPCPolicy, cost_path, load_cost
 from nocgym.controllers.mpc.run import main as run_main
 
@@ -168,9 +167,12 @@ def test_nan_observation_is_refused():
 
 
 def test_policy_rejects_envs_it_has_no_model_for():
-    env = gym.make(sorted(i for i in nocgym.ENVS if "HyQ" in i)[0])
+    env = gym.make("nocgym/Fiducial-Localization-v0")
     with pytest.raises(ValueError, match="MPCPolicy has no model"):
         MPCPolicy(env)
+    # The quadrupeds' model sends torques and joint targets: only in pd_ff mode.
+    with pytest.raises(ValueError, match="pd_ff"):
+        MPCPolicy(gym.make("nocgym/HyQ-Stand-v0"))
 
 
 def test_run_command_writes_metrics_plots_and_summary(tmp_path, capsys):
@@ -178,8 +180,7 @@ def test_run_command_writes_metrics_plots_and_summary(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "success 1/1" in text and "updates:" in text
     folder = tmp_path / "Hexrotor-Window-v0"
-    for name in ("plans.png", "gains.png", "solve_times.png", "window_passes.png",
-                 "summary.json"):
+    for name in ("plans.png", "gains.png", "solve_times.png", "window_passes.png", "summary.json"):
         assert (folder / name).stat().st_size > 0
     with pytest.raises(SystemExit):
         run_main(["mpc", "nocgym/No-Such-v0", "--quiet"])

@@ -52,8 +52,9 @@ class BallbotTask:
     def replan(self, obs: np.ndarray) -> bool:
         return False  # the reference follows the goal every solve
 
-    def plan(self, obs: np.ndarray, t: float, horizon: int, dt: float,
-             config: dict[str, Any]) -> Plan:
+    def plan(
+        self, obs: np.ndarray, t: float, horizon: int, dt: float, config: dict[str, Any]
+    ) -> Plan:
         L = self.layout
         gx, gy, gyaw = obs[L["goal"].slice]
         vx, vy, vyaw = obs[L["goal_velocity"].slice]
@@ -70,5 +71,5 @@ class BallbotTask:
     def command(self, u: np.ndarray) -> None:
         pass
 
-    def action(self, u: np.ndarray) -> np.ndarray:
+    def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
         return np.asarray(u, dtype=np.float32)

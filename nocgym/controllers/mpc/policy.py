@@ -65,6 +65,8 @@ class MPCPolicy:
         base = env.unwrapped
         self.task = make_task(base)
         self.config = cfg = load_cost(self.task.cost_name, cost)
+        if hasattr(self.task, "configure"):  # a model that takes the cost file's parameters
+            self.task.configure(cfg)
         s = cfg["solver"]
         self.method = method or s["method"]
         self.control_dt = base.dt
@@ -92,9 +94,15 @@ class MPCPolicy:
             int(s["substeps"]),
             "gnms" if self.method == "gnms" else "ilqr",
         )
+        self.ocp.set_threads(int(s.get("threads", 1)))
         c = cfg["cost"]
         self.Q, self.R = np.diag(c["Q"]), np.diag(c["R"])
-        self.Q_lqr = np.diag(c["Q_lqr"])
+        # Terminal cost: the LQR at the goal (Q_lqr), or a fixed diagonal H. Without an
+        # LQR the first solve starts from the nominal input without feedback.
+        self.Q_lqr = np.diag(c["Q_lqr"]) if "Q_lqr" in c else None
+        self.H_fixed = np.diag(c["H"]) if "H" in c else None
+        if (self.Q_lqr is None) == (self.H_fixed is None):
+            raise ValueError("the cost needs exactly one of cost.Q_lqr and cost.H")
         self.ocp.set_options(int(s["max_iterations"]), float(s["tolerance"]))
         lo, hi = self.task.input_limits
         self.ocp.set_input_limits(lo, hi)
@@ -131,7 +139,7 @@ class MPCPolicy:
         self._steps += 1
         u = self._control(x, t)
         self.task.command(u)
-        action = self.task.action(u)
+        action = self.task.action(u, self._planned_state(t))
         if solved and self.method == "gnms" and self.solution is not None:
             # Preparation phase of the next real-time iteration, off the critical path:
             # linearize about the shifted plan with the cost of the next update.
@@ -164,7 +172,9 @@ class MPCPolicy:
                 else self.ocp.predict(x, self.predict_lag)
             )
             fresh = self.solution is None or self.warm_start == "lqr" or plan.new_goal
-            if fresh:
+            if fresh and self.Q_lqr is None:
+                self.ocp.set_policy(x0, plan.goal_input, np.zeros((self.task.model.nu, x0.size)))
+            elif fresh:
                 self.ocp.initialize_lqr(x0, plan.goal_input, self.Q_lqr, self.R)
             elif self.method != "gnms":
                 self.ocp.shift(self.shift_nodes)
@@ -203,16 +213,26 @@ class MPCPolicy:
 
     def _apply_cost(self, plan: Plan) -> None:
         key = tuple(np.round(plan.goal, 9)) + tuple(np.round(plan.goal_input, 9))
-        if key != self._goal_key:  # terminal cost: the LQR at the goal (Paper I)
+        if self.H_fixed is not None:
+            self._H = self.H_fixed
+        elif key != self._goal_key:  # terminal cost: the LQR at the goal (Paper I)
             K, P = self.ocp.lqr(plan.goal, plan.goal_input, self.Q_lqr, self.R)
             self._H, self._fallback_gain, self._goal_key = P, K, key
         self.ocp.set_cost(self.Q, self.R, self._H, plan.x_ref, plan.u_ref, self.task.angles)
         self.ocp.set_waypoints(plan.waypoints)
 
+    def _planned_state(self, t: float) -> np.ndarray | None:
+        """The state the latest plan expects at ``t`` (joint targets of ``pd_ff``)."""
+        if self.solution is None:
+            return None
+        return self.solution.state(t - self._t_solve + self.control_dt)
+
     def _control(self, x: np.ndarray, t: float) -> np.ndarray:
         lo, hi = self.task.input_limits
         u = None
-        if self.solution is not None:
+        if self.solution is not None and not getattr(self.task, "feedback", True):
+            u = self.solution.inputs[self.solution.node(t - self._t_solve)]
+        elif self.solution is not None:
             u = self.solution.control(t - self._t_solve, x)
         if u is None or not np.isfinite(u).all():
             self.fallbacks += 1

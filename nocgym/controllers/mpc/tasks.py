@@ -6,7 +6,9 @@ A task adapter has ``cost_name`` (its published cost file), ``model``,
 ``nominal_input``, ``input_limits``, ``angles`` (state indices that are angles),
 ``reset()``, ``state(obs) -> (x, t)``, ``replan(obs) -> bool`` (the task changed),
 ``plan(obs, t, horizon, dt, config) -> Plan``, ``command(u)`` (tell the estimator what
-was sent) and ``action(u) -> env action``.
+was sent) and ``action(u, planned) -> env action`` (``planned``: the state the plan
+expects when the action applies, or None). Optional: ``configure(config)`` (a model
+built from the cost file) and ``feedback = False`` (send the plan's feedforward only).
 """
 
 from __future__ import annotations
@@ -147,7 +149,7 @@ class HexrotorTask:
     def command(self, u: np.ndarray) -> None:
         self.estimator.command(u)
 
-    def action(self, u: np.ndarray) -> np.ndarray:
+    def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
         lo, hi = self.spec.speed_limits
         return np.clip(np.sqrt(np.maximum(u, 0.0) / self.spec.k_n), lo, hi).astype(np.float32)
 
@@ -192,7 +194,7 @@ class JointTask:
     def command(self, u: np.ndarray) -> None:
         pass
 
-    def action(self, u: np.ndarray) -> np.ndarray:
+    def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
         return np.asarray(u, dtype=np.float32)
 
 
@@ -216,4 +218,8 @@ def make_task(env: Any):
         from nocgym.controllers.mpc.ballbot import BallbotTask
 
         return BallbotTask(env)
+    if robot in ("hyq", "anymal"):
+        from nocgym.controllers.mpc.quadruped import QuadrupedTask
+
+        return QuadrupedTask(env)
     raise ValueError(f"MPCPolicy has no model for {type(env).__name__} (robot {robot!r})")

@@ -1,0 +1,252 @@
+"""HyQ and ANYmal tasks of ``MPCPolicy``: whole-body NMPC through contacts (thesis Paper IV).
+
+The model is ``QuadrupedModel`` (pinocchio dynamics of the env's URDF with the smooth
+contact model of eq. 3.34); no contact schedule is given to the solver. The tasks differ
+only in their cost:
+
+- ``stand``: hold the standing pose, base level at standing height above the ground;
+- ``trot``: the same, plus periodically activated swing-apex costs on the joints of the
+  diagonal pairs (timed by the observed gait clock), and the joystick command as a base
+  velocity and yaw-rate reference;
+- ``squat_jump``: a vertical-velocity waypoint at each commanded take-off;
+- ``walk_to``: trot with a velocity command toward the observed goal.
+
+The state comes from the observation (base estimate, encoders). The ground the contact
+model sees is estimated from the feet that report contact: the height under each foot,
+low-pass filtered (the thesis fits a plane through the stance feet; one height per foot
+also keeps a plank under one foot). The action is ``pd_ff``: the optimized torques as
+feedforward and the optimized joint trajectory as the PD targets, as on the robots.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from nocgym.controllers.models.quadruped import (
+    NQ,
+    YAW,
+    contact_model,
+    quadruped_model,
+    state_of,
+)
+from nocgym.controllers.mpc.tasks import Plan, near
+from nocgym.controllers.ocp import Waypoint
+from nocgym.controllers.standing import gravity_compensation
+
+# Trot pairs (pinocchio's foot order LF, LH, RF, RH): the env's gait clock has LF and RH
+# in stance while cos(phase) > 0, so they swing around phase pi, LH and RF around 0.
+PAIRS = ((0, 3), (1, 2))
+APEX_PHASE = (math.pi, 0.0)
+
+
+class QuadrupedTask:
+    """``MPCPolicy`` adapter of the quadruped envs (``pd_ff`` action mode)."""
+
+    angles = (YAW,)
+
+    def __init__(self, env: Any) -> None:
+        spec = env.nominal_model()
+        if spec.action_mode != "pd_ff":
+            raise ValueError(
+                "the quadruped MPC sends torques and joint targets: make the env with "
+                "action_mode='pd_ff'"
+            )
+        self.spec = spec
+        self.kind = env.task
+        self.cost_name = f"{spec.robot}-{self.kind.replace('_', '-')}"
+        self.slices = {b.name: b.slice for b in env.obs_layout}
+        self.dt = spec.control_dt
+        self.pose = np.array(spec.standing_pose)
+        pm = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
+        q = np.r_[0.0, 0.0, spec.standing_height, 0.0, 0.0, 0.0, 1.0, self.pose]
+        self.nominal_input = gravity_compensation(pm, pm.createData(), q, spec.foot_frames)
+        limit = np.full(12, spec.torque_limit)
+        self.input_limits = (-limit, limit)
+        self._pin = pm
+        self.model = None
+
+    def configure(self, config: dict[str, Any]) -> None:
+        """Builds the model with the cost file's contact parameters."""
+        self.model = quadruped_model(self.spec, contact_model(config["contact"]))
+        c = config["task"]
+        self.feedback = bool(c["feedback"])
+        self.ground_time = float(c["ground_filter"])
+        self.torque_share = float(c["torque_share"])
+        if self.kind in ("trot", "walk_to"):
+            self.apex = self._apex_pose(float(c["swing_height"]))
+
+    def _apex_pose(self, lift: float) -> np.ndarray:
+        """Joint angles that lift each foot by ``lift`` (base frame) from the standing
+        pose, by Newton steps on the leg's point Jacobian."""
+        m, d = self._pin, self._pin.createData()
+        q = np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, self.pose]
+        ids = [m.getFrameId(f) for f in self.spec.foot_frames]
+        pin.framesForwardKinematics(m, d, q)
+        targets = [d.oMf[i].translation + np.array([0.0, 0.0, lift]) for i in ids]
+        for _ in range(20):
+            pin.computeJointJacobians(m, d, q)
+            pin.framesForwardKinematics(m, d, q)
+            dq = np.zeros(m.nv)
+            for leg, (i, target) in enumerate(zip(ids, targets, strict=True)):
+                cols = slice(6 + 3 * leg, 9 + 3 * leg)
+                J = pin.getFrameJacobian(m, d, i, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+                dq[cols] = np.linalg.solve(J[:, cols], target - d.oMf[i].translation)
+            q = pin.integrate(m, q, dq)
+        return np.asarray(q[7:])
+
+    # -- episode -----------------------------------------------------------------------
+    def reset(self) -> None:
+        self._steps = 0
+        self._yaw: float | None = None
+        self._ground: np.ndarray | None = None
+        self._anchor: np.ndarray | None = None  # reference x, y, yaw
+
+    def state(self, obs: np.ndarray) -> tuple[np.ndarray, float]:
+        s = self.slices
+        t = self._steps * self.dt
+        self._steps += 1
+        x = state_of(
+            obs[s["base_position"]],
+            obs[s["base_quat"]],
+            obs[s["joint_position"]],
+            obs[s["base_linear_velocity"]],
+            obs[s["base_angular_velocity"]],
+            obs[s["joint_velocity"]],
+        )
+        if self._yaw is None:
+            self._yaw = float(x[YAW])
+        self._yaw = x[YAW] = near(float(x[YAW]), self._yaw)
+        self._estimate_ground(x, obs[s["contact"]] > 0.5)
+        self._last_state = x
+        return x, t
+
+    def _estimate_ground(self, x: np.ndarray, stance: np.ndarray) -> None:
+        height = self.model.foot_positions(x)[:, 2] - self.spec.foot_radius
+        if self._ground is None:
+            self._ground = np.full(4, float(np.mean(height)))
+        else:
+            beta = min(1.0, self.dt / self.ground_time)
+            self._ground[stance] += beta * (height[stance] - self._ground[stance])
+        self.model.set_ground(np.array([0.0, 0.0, 1.0]), self._ground)
+
+    def replan(self, obs: np.ndarray) -> bool:
+        return False  # the references move smoothly; the solve rate is the cost file's
+
+    # -- cost --------------------------------------------------------------------------
+    def plan(
+        self, obs: np.ndarray, t: float, horizon: int, dt: float, config: dict[str, Any]
+    ) -> Plan:
+        s, c = self.slices, config["task"]
+        x = self.model_state_reference()
+        if self._anchor is None:
+            p = obs[s["base_position"]]
+            self._anchor = np.array([p[0], p[1], self._yaw])
+        z = float(np.mean(self._ground)) + self.spec.standing_height
+        command = np.zeros(3)
+        if self.kind == "trot":
+            command = obs[s["command"]].astype(float)
+        elif self.kind == "walk_to":
+            command = self._walk_command(obs[s["goal"]], c)
+        # The reference pose moves with the command (heading frame), from the anchor.
+        self._anchor = self._advance(self._anchor, command, self.dt)
+        refs = np.tile(x, (horizon + 1, 1))
+        pose = self._anchor.copy()
+        for k in range(horizon + 1):
+            refs[k, 0:2] = pose[0:2]
+            refs[k, 2] = z
+            refs[k, YAW] = near(pose[2], self._yaw)
+            refs[k, NQ : NQ + 2] = command[:2]
+            refs[k, NQ + 5] = command[2]
+            pose = self._advance(pose, command, dt)
+        u = self.nominal_input
+        waypoints: list[Waypoint] = []
+        if self.kind in ("trot", "walk_to"):
+            waypoints = self._swing_waypoints(obs, t, horizon * dt, refs[0], c)
+        elif self.kind == "squat_jump":
+            velocity, time_to = (float(v) for v in obs[s["jump_command"]])
+            if -0.05 < time_to < horizon * dt + 0.05:
+                target = refs[0].copy()
+                target[NQ + 2] = velocity
+                target[2] += c["jump_height"]
+                # At standing height: met in the squat, the velocity would not lift off.
+                w = np.zeros(refs.shape[1])
+                w[NQ + 2] = c["jump_weight"]
+                w[2] = c["jump_height_weight"]
+                waypoints = [Waypoint(target, w, time_to, c["jump_spread"])]
+        return Plan(refs, u, refs[-1], u, waypoints, False)
+
+    def model_state_reference(self) -> np.ndarray:
+        """The standing state at the origin: the template every reference starts from."""
+        x = np.zeros(2 * NQ)
+        x[6:NQ] = self.pose
+        return x
+
+    @staticmethod
+    def _advance(pose: np.ndarray, command: np.ndarray, dt: float) -> np.ndarray:
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        vx, vy, wz = command
+        return pose + dt * np.array([c * vx - s * vy, s * vx + c * vy, wz])
+
+    def _walk_command(self, goal: np.ndarray, c: dict[str, Any]) -> np.ndarray:
+        """A heading-frame velocity and yaw rate toward the goal, within the limits."""
+        gx, gy, gyaw = (float(v) for v in goal)
+        x, y, yaw = self._anchor
+        dx, dy = gx - x, gy - y
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        v = c["walk_gain"] * np.array([cy * dx + sy * dy, -sy * dx + cy * dy])
+        speed = float(np.hypot(*v))
+        if speed > c["walk_speed"]:
+            v *= c["walk_speed"] / speed
+        wz = float(np.clip(c["walk_gain"] * (near(gyaw, yaw) - yaw), -0.5, 0.5))
+        return np.array([v[0], v[1], wz])
+
+    def _swing_waypoints(
+        self, obs: np.ndarray, t: float, span: float, ref: np.ndarray, c: dict[str, Any]
+    ) -> list[Waypoint]:
+        """Apex costs of the swing pairs whose apex falls in (-0.1 s, span + 0.1 s)."""
+        s = self.slices
+        sin, cos = obs[s["gait_clock"]] if "gait_clock" in s else self._own_clock(t, c)
+        phase = math.atan2(sin, cos)
+        omega = 2 * math.pi * (c["gait_frequency"] or self._frequency)
+        out = []
+        for pair, apex in zip(PAIRS, APEX_PHASE, strict=True):
+            lag = (apex - phase) % (2 * math.pi) / omega  # s until this pair's next apex
+            period = 2 * math.pi / omega
+            for tw in (lag - period, lag, lag + period):
+                if -0.1 < tw < span + 0.1:
+                    target = ref.copy()
+                    w = np.zeros(ref.size)
+                    for leg in pair:
+                        j = slice(6 + 3 * leg, 9 + 3 * leg)
+                        target[j] = self.apex[3 * leg : 3 * leg + 3]
+                        w[j] = c["apex_weight"]
+                    out.append(Waypoint(target, w, tw, c["apex_spread"]))
+        return out
+
+    @property
+    def _frequency(self) -> float:
+        from nocgym.envs.quadruped import FACTS
+
+        return FACTS[self.spec.robot].trot_frequency
+
+    def _own_clock(self, t: float, c: dict[str, Any]) -> tuple[float, float]:
+        phase = 2 * math.pi * (c["gait_frequency"] or self._frequency) * t
+        return math.sin(phase), math.cos(phase)
+
+    # -- action ------------------------------------------------------------------------
+    def command(self, u: np.ndarray) -> None:
+        pass
+
+    def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
+        targets = self.pose if planned is None else planned[6:NQ]
+        # The robot adds its PD to the feedforward: keep the sum, at the measured joint
+        # state, inside the torque limit.
+        x, spec = self._last_state, self.spec
+        pd = spec.kp * (targets - x[6:NQ]) - spec.kd * x[NQ + 6 :]
+        limit = self.torque_share * spec.torque_limit
+        u = np.clip(u, -limit - pd, limit - pd).clip(-limit, limit)
+        return np.concatenate([targets, u]).astype(np.float32)
