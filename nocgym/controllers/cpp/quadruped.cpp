@@ -84,7 +84,6 @@ double sigmoid(double z) { return 1 / (1 + std::exp(-z)); }
 struct QuadrupedModel::Impl {
   pin::Model model;
   mutable std::vector<pin::Data> data;
-  VectorXd tau;  // scratch
   pin::Data& local() const {
 #ifdef _OPENMP
     const int t = omp_get_thread_num();
@@ -142,7 +141,6 @@ QuadrupedModel::QuadrupedModel(const std::vector<JointSpec>& joints,
   set_contact(contact);
   offsets_ = VectorXd::Zero(feet_.size());
   impl_->data.emplace_back(m);
-  impl_->tau = VectorXd::Zero(nv_);
 }
 
 QuadrupedModel::~QuadrupedModel() = default;
@@ -282,56 +280,67 @@ void QuadrupedModel::flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, Mat
   check(x, u);
   const pin::Model& m = impl_->model;
   pin::Data& d = impl_->local();
-  const int n = nv_;
+  const int n = nv_, nf = (int)feet_.size();
   const auto [q, v] = configuration(x);
-  const VectorXd zero = VectorXd::Zero(n);
-  // Kinematics and their derivatives (data.J, data.dVdq) for the feet.
-  pin::computeForwardKinematicsDerivatives(m, d, q, v, zero);
+  // Contact forces from the feet's positions and velocities.
+  pin::forwardKinematics(m, d, q, v);
   std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> fext(m.njoints, pin::Force::Zero());
-  MatrixXd Cq = MatrixXd::Zero(n, n), Cv = MatrixXd::Zero(n, n);
-  Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
-  Mat3X Jp(3, n), dpdot_dq(3, n);
-  for (size_t i = 0; i < feet_.size(); ++i) {
+  struct FootState {
+    Matrix3d R;
+    Vector3d wl, f, dF_dh;
+    double sig;
+  };
+  std::vector<FootState> fs(nf);
+  for (int i = 0; i < nf; ++i) {
     const auto& [j, r] = feet_[i];
     const pin::SE3& M = d.oMi[j];
-    const Matrix3d& R = M.rotation();
-    const Vector3d p = M.act(r);
+    FootState& s = fs[i];
+    s.R = M.rotation();
     const pin::Motion& nu = d.v[j];
-    const Vector3d wl = nu.linear() + nu.angular().cross(r);  // point velocity, joint frame
-    const Vector3d pdot = R * wl;
-    const double h = normal_.dot(p) - offsets_[i] - radius_;
-    Vector3d dF_dh;
-    double sig;
-    const Vector3d F = contact_force(contact_, normal_, h, pdot, &dF_dh, &sig);
-    const Vector3d f = R.transpose() * F;
-    fext[j] += pin::Force(f, r.cross(f));
-    // Point Jacobian (world axes) and the point velocity's derivative in q.
+    s.wl = nu.linear() + nu.angular().cross(r);  // the centre's velocity, joint frame
+    const double h = normal_.dot(M.act(r)) - offsets_[i] - radius_;
+    const Vector3d F = contact_force(contact_, normal_, h, s.R * s.wl, &s.dF_dh, &s.sig);
+    s.f = s.R.transpose() * F;
+    fext[j] += pin::Force(s.f, r.cross(s.f));
+  }
+  VectorXd tau = VectorXd::Zero(n);
+  tau.tail(n - 6) = u;
+  // Also fills data.J, data.oMi and data.ov, which the foot derivatives below read.
+  pin::computeABADerivatives(m, d, q, v, tau, fext);
+  // Contact terms: the generalized force is Jp' F (Jp the centre's point Jacobian, world
+  // axes). Stacked over the feet, d(Jp' F) = Jc' G with G = [dF/dq, dF/dv], where
+  // dF/dq = dF/dh n' Jp - d sig dpdot/dq and dF/dv = -d sig Jp. Pinocchio's derivative
+  // holds f fixed in the joint frame, so the rotation of a world-fixed F adds R [f]x J_ang.
+  MatrixXd Jc(3 * nf, n), G(3 * nf, 2 * n);
+  Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
+  for (int i = 0; i < nf; ++i) {
+    const auto& [j, r] = feet_[i];
+    const FootState& s = fs[i];
     Jl.setZero();
     pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
     dnu_dq.setZero();
     dnu_dv.setZero();
     pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
     const Matrix3d rx = skew(r);
-    Jp.noalias() = R * (Jl.topRows<3>() - rx * Jl.bottomRows<3>());
-    dpdot_dq.noalias() = R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() -
-                              skew(wl) * Jl.bottomRows<3>());
-    // dF/dq = dF/dh n' Jp - d sig dpdot/dq; dF/dv = -d sig Jp. The generalized force is
-    // Jp' F; pinocchio's derivative holds f fixed in the joint frame, so the rotation of a
-    // world-fixed F adds R [f]x J_ang.
-    const Eigen::RowVectorXd dh = normal_.transpose() * Jp;
-    Mat3X dF_dq = dF_dh * dh - contact_.damping * sig * dpdot_dq;
-    dF_dq.noalias() += R * skew(f) * Jl.bottomRows<3>();
-    Cq.noalias() += Jp.transpose() * dF_dq;
-    Cv.noalias() -= contact_.damping * sig * (Jp.transpose() * Jp);
+    auto Jp = Jc.middleRows(3 * i, 3);
+    Jp.noalias() = s.R * (Jl.topRows<3>() - rx * Jl.bottomRows<3>());
+    auto Gq = G.block(3 * i, 0, 3, n);
+    Gq.noalias() = s.R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() -
+                          skew(s.wl) * Jl.bottomRows<3>());
+    Gq *= -contact_.damping * s.sig;
+    Gq.noalias() += s.dF_dh * (normal_.transpose() * Jp);
+    Gq.noalias() += s.R * skew(s.f) * Jl.bottomRows<3>();
+    G.block(3 * i, n, 3, n) = -contact_.damping * s.sig * Jp;
   }
-  VectorXd tau = VectorXd::Zero(n);
-  tau.tail(n - 6) = u;
-  pin::computeABADerivatives(m, d, q, v, tau, fext);
   // Pinocchio fills the upper triangle of M^-1.
   MatrixXd Minv = d.Minv.triangularView<Eigen::Upper>();
   Minv.triangularView<Eigen::StrictlyLower>() = Minv.transpose();
-  // Tangent-space perturbations of pinocchio's q from the state's: the translation is
-  // local (R' dp), the rotation local (T de), the joints as they are.
+  MatrixXd D(n, 2 * n);  // d(ddq)/d(tangent q, v)
+  D.leftCols(n) = d.ddq_dq;
+  D.rightCols(n) = d.ddq_dv;
+  D.noalias() += (Minv * Jc.transpose()) * G;
+  // State rows. Tangent-space perturbations of pinocchio's q from the state's: the
+  // translation is local (R' dp), the rotation local (T de), the joints as they are.
   const EulerZYX e(x.segment<3>(3));
   A.setZero(nx(), nx());
   B.setZero(nx(), nu());
@@ -340,15 +349,11 @@ void QuadrupedModel::flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, Mat
   A.block<3, 3>(3, 3) = e.dTinv_w(v.segment<3>(3));
   A.block<3, 3>(3, n + 3) = e.Tinv();
   A.block(6, n + 6, n - 6, n - 6).setIdentity();
-  MatrixXd da_dq = d.ddq_dq;
-  da_dq.noalias() += Minv * Cq;
   auto Aq = A.bottomLeftCorner(n, n);
-  Aq.leftCols<3>().noalias() = da_dq.leftCols<3>() * e.R.transpose();
-  Aq.middleCols<3>(3).noalias() = da_dq.middleCols<3>(3) * e.T();
-  Aq.rightCols(n - 6) = da_dq.rightCols(n - 6);
-  auto Av = A.bottomRightCorner(n, n);
-  Av = d.ddq_dv;
-  Av.noalias() += Minv * Cv;
+  Aq.leftCols<3>().noalias() = D.leftCols<3>() * e.R.transpose();
+  Aq.middleCols<3>(3).noalias() = D.middleCols<3>(3) * e.T();
+  Aq.rightCols(n - 6) = D.middleCols(6, n - 6);
+  A.bottomRightCorner(n, n) = D.rightCols(n);
   B.bottomRows(n) = Minv.rightCols(n - 6);
   xdot.resize(nx());
   xdot.head<3>() = e.R * v.head<3>();

@@ -171,17 +171,17 @@ class Solver {
       return;
     }
     X x = x0;
-    if (Ad) {
-      Ad->setIdentity();
-      Bd->setZero();
-    }
-    MatA a(nx, nx);
-    MatB b(nx, nu);
+    MatA a(nx, nx), t(nx, nx);
+    MatB b(nx, nu), tb(nx, nu);
     for (int s = 0; s < substeps; ++s) {
-      if (Ad) {
+      if (Ad && s == 0) {
+        single(x, u, h, xn, Ad, Bd);
+      } else if (Ad) {
         single(x, u, h, xn, &a, &b);
-        *Bd = a * *Bd + b;
-        *Ad = a * *Ad;
+        tb.noalias() = a * *Bd;
+        *Bd = tb + b;
+        t.noalias() = a * *Ad;
+        Ad->swap(t);
       } else {
         single(x, u, h, xn, nullptr, nullptr);
       }

@@ -23,6 +23,7 @@ VIEWS = {
     "ballbot": [((0, 1), ("x [m]", "y [m]"))],
     "hexrotor": [((0, 1), ("x [m]", "y [m]")), ((1, 2), ("y [m]", "z [m]"))],
     "joint": [],
+    "quadruped": [((0, 1), ("base x [m]", "base y [m]")), ((0, 2), ("base x [m]", "base z [m]"))],
 }
 
 

@@ -43,6 +43,14 @@ PAIRS = ((0, 3), (1, 2))
 APEX_PHASE = (math.pi, 0.0)
 
 
+def standing_torques(spec: Any, model: pin.Model | None = None) -> np.ndarray:
+    """Joint torques that hold the standing pose on four feet (the nominal input)."""
+    if model is None:
+        model = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
+    q = np.r_[0.0, 0.0, spec.standing_height, 0.0, 0.0, 0.0, 1.0, spec.standing_pose]
+    return gravity_compensation(model, model.createData(), q, spec.foot_frames)
+
+
 class QuadrupedTask:
     """``MPCPolicy`` adapter of the quadruped envs (``pd_ff`` action mode)."""
 
@@ -61,12 +69,10 @@ class QuadrupedTask:
         self.slices = {b.name: b.slice for b in env.obs_layout}
         self.dt = spec.control_dt
         self.pose = np.array(spec.standing_pose)
-        pm = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
-        q = np.r_[0.0, 0.0, spec.standing_height, 0.0, 0.0, 0.0, 1.0, self.pose]
-        self.nominal_input = gravity_compensation(pm, pm.createData(), q, spec.foot_frames)
+        self._pin = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())
+        self.nominal_input = standing_torques(spec, self._pin)
         limit = np.full(12, spec.torque_limit)
         self.input_limits = (-limit, limit)
-        self._pin = pm
         self.model = None
 
     def configure(self, config: dict[str, Any]) -> None:
@@ -150,6 +156,8 @@ class QuadrupedTask:
         if self.kind == "trot":
             command = obs[s["command"]].astype(float)
         elif self.kind == "walk_to":
+            # The reference leads the robot at the commanded velocity (from where it is).
+            self._anchor[:2] = obs[s["base_position"]][:2]
             command = self._walk_command(obs[s["goal"]], c)
         # The reference pose moves with the command (heading frame), from the anchor.
         self._anchor = self._advance(self._anchor, command, self.dt)

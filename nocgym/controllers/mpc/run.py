@@ -15,6 +15,8 @@ GAINS = {
     "hexrotor": [(0, 0, "rotor 1 / x"), (0, 2, "rotor 1 / z"), (0, 3, "rotor 1 / roll"),
                  (0, 8, "rotor 1 / vz")],
     "joint": [(0, 0, "force / position"), (0, 1, "force / velocity")],
+    "quadruped": [(2, 4, "LF knee / base pitch"), (2, 2, "LF knee / base z"),
+                  (0, 3, "LF hip abduction / base roll"), (2, 8, "LF knee / LF knee angle")],
 }
 
 
@@ -99,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown env id {args.env_id!r}; known: {', '.join(sorted(nocgym.ENVS))}")
     try:
         env = gym.make(args.env_id, profile=args.profile)
+        if getattr(env.unwrapped, "robot", "") in ("hyq", "anymal"):  # torques and targets
+            env.close()
+            env = gym.make(args.env_id, profile=args.profile, action_mode="pd_ff")
         policy = MPCPolicy(env, cost=args.cost, method=args.method, record=True)
     except ValueError as e:
         parser.error(str(e))

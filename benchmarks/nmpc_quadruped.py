@@ -1,0 +1,158 @@
+"""Whole-body quadruped NMPC update rate with the thesis's settings (Paper IV), and the
+crocoddyl FDDP peer side by side.
+
+Settings: 500 ms horizon, 4 ms nodes (125), 1 ms symplectic Euler substeps, the explicit
+contact model, previous-solution warm start, one iteration per update, the sensitivities
+and cost on 2 threads. The problem is the one ``MPCPolicy`` solves while trotting in
+place in the env (the published trot cost with the node spacing set to 4 ms): the
+policy runs the episode and every update is timed, for iLQR and for GNMS (one real-time
+iteration: the feedback phase, then the preparation phase for the next update).
+
+Reported per robot and method: the update time (median, p95; the solver's part and the
+policy's, which adds the cost set-up in Python), the rate, and the split of the solver
+time into rollout, sensitivities (linearization and cost quadratization), backward sweep
+and line search, as Fig. 3.8.
+
+The peer: crocoddyl's FDDP on its ANYmal walking example with about 125 nodes and 2
+threads, one iteration, run in its own virtual environment (``crocoddyl_peer``); ours:
+one iLQR and one GNMS iteration on ANYmal at 125 nodes, with the thesis's 4 substeps and
+with one integrator step per node (crocoddyl's own discretization).
+
+``python -m benchmarks.nmpc_quadruped [--quick] [--no-peer]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import nocgym  # noqa: F401  (registers the envs)
+from nocgym.controllers.mpc import MPCPolicy
+from nocgym.io import write_json_atomic
+
+RESULTS = Path(__file__).parent / "results" / "nmpc_quadruped.json"
+ENVS = {"hyq": "nocgym/HyQ-Trot-v0", "anymal": "nocgym/ANYmal-Trot-v0"}
+NODE_DT, SUBSTEPS, HORIZON = 0.004, 4, 0.5
+PHASES = ("rollout", "sensitivities", "backward", "line_search", "feedback")
+
+
+def settings(robot: str, method: str, substeps: int = SUBSTEPS) -> dict:
+    # Updates a whole number of nodes apart: HyQ every control step (4 ms), ANYmal
+    # every 8 control steps of 2.5 ms (5 nodes).
+    every = 1 if robot == "hyq" else 8
+    return {
+        "solver": {
+            "method": method,
+            "horizon": HORIZON,
+            "dt": NODE_DT,
+            "substeps": substeps,
+            "resolve_every": every,
+            "max_iterations": 1,
+            "threads": 2,
+        }
+    }
+
+
+def measure(robot: str, method: str, seconds: float, substeps: int = SUBSTEPS) -> dict:
+    """Runs the policy ``seconds`` of trotting in place and times every update."""
+    env = gym.make(ENVS[robot], action_mode="pd_ff", trot_command=(0, 0, 0), duration=seconds)
+    policy = MPCPolicy(env, cost=settings(robot, method, substeps))
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    done = False
+    while not done:
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        done = terminated or truncated
+    env.close()
+    solves = policy.solves[5:]  # past the first plans, when the warm start is settled
+    update = np.array([s.seconds for s in solves])
+    phase = {p: np.array([s.phase.get(p, 0.0) for s in solves]) for p in PHASES}
+    prep = np.array([s.phase.get("preparation", 0.0) for s in solves])
+    solver = sum(phase.values()) + prep  # the compiled solver's own time per update
+    row = {
+        "robot": robot,
+        "method": method,
+        "nodes": policy.horizon,
+        "substeps": substeps,
+        "updates": len(solves),
+        "solver_ms": _stats(solver),
+        "policy_update_ms": _stats(update + prep),
+        "rate_hz": round(1.0 / float(np.median(solver)), 1),
+        "split_ms": {p: round(1e3 * float(np.median(v)), 3) for p, v in phase.items()},
+        "failed_solves": policy.failures,
+    }
+    if method == "gnms":
+        row["split_ms"]["preparation"] = round(1e3 * float(np.median(prep)), 3)
+        row["feedback_phase_ms"] = _stats(phase["feedback"])
+    total = sum(row["split_ms"].values())
+    row["split_share"] = {k: round(v / total, 3) for k, v in row["split_ms"].items() if total}
+    return row
+
+
+def _stats(v: np.ndarray) -> dict:
+    return {
+        "median": round(1e3 * float(np.median(v)), 3),
+        "p95": round(1e3 * float(np.percentile(v, 95)), 3),
+    }
+
+
+def main(quick: bool = False, peer: bool = True) -> bool:
+    seconds = 0.5 if quick else 3.0
+    rows = []
+    for robot in ENVS:
+        for method in ("ilqr", "gnms"):
+            row = measure(robot, method, seconds)
+            rows.append(row)
+            print(
+                f"{robot:<7} {method:<5} solver {row['solver_ms']['median']} ms median "
+                f"({row['rate_hz']} Hz), split {row['split_ms']}"
+            )
+    out = {
+        "settings": {
+            "horizon_s": HORIZON,
+            "node_dt_s": NODE_DT,
+            "substeps": SUBSTEPS,
+            "threads": 2,
+            "iterations_per_update": 1,
+            "problem": "the published trot cost, trotting in place in the env (nominal)",
+        },
+        "load_average_before": [round(v, 2) for v in os.getloadavg()],
+        "updates": rows,
+    }
+    if peer:
+        from benchmarks.crocoddyl_peer import crocoddyl_one_iteration
+
+        start = time.perf_counter()
+        croc = crocoddyl_one_iteration(nodes=125, threads=2, repeats=5 if quick else 20)
+        ours = {
+            f"{method}_{sub}_substeps": measure("anymal", method, 0.5 if quick else 1.5, sub)
+            for method in ("ilqr", "gnms")
+            for sub in (SUBSTEPS, 1)
+        }
+        fddp = croc["one_iteration_stats_s"]["median"] * 1e3
+        out["peer"] = {
+            "crocoddyl_fddp": croc,
+            "ours_anymal": ours,
+            "fddp_ms_per_iteration": round(fddp, 3),
+            "speedup_vs_fddp": {
+                k: round(fddp / v["solver_ms"]["median"], 2) for k, v in ours.items()
+            },
+            "wall_s": round(time.perf_counter() - start, 1),
+        }
+        print(f"crocoddyl FDDP {fddp:.2f} ms / iteration; ours: {out['peer']['speedup_vs_fddp']}")
+    out["load_average_after"] = [round(v, 2) for v in os.getloadavg()]
+    write_json_atomic(RESULTS, out)
+    return True
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--no-peer", action="store_true", help="skip the crocoddyl peer")
+    args = parser.parse_args()
+    raise SystemExit(0 if main(args.quick, not args.no_peer) else 1)

@@ -1,0 +1,76 @@
+"""MPCPolicy on the quadrupeds: the whole-body NMPC through contacts in the envs."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import nocgym
+from nocgym.controllers.mpc import MPCPolicy
+from nocgym.controllers.mpc.config import COSTS
+
+QUADRUPED_ENVS = sorted(i for i in nocgym.ENVS if "HyQ" in i or "ANYmal" in i)
+
+
+def run(env_id: str, seconds: float, seed: int = 0, **kwargs):
+    env = gym.make(env_id, action_mode="pd_ff", duration=seconds, **kwargs)
+    policy = MPCPolicy(env, cost={"solver": {"threads": 1}})
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    contacts, info, done = [], {}, False
+    layout = env.unwrapped.obs_layout["contact"]
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        contacts.append(obs[layout.slice].copy())
+        done = terminated or truncated
+    env.close()
+    return info["outcome"], policy, np.array(contacts)
+
+
+@pytest.mark.parametrize("env_id", QUADRUPED_ENVS)
+def test_every_quadruped_task_has_a_published_cost(env_id):
+    env = gym.make(env_id, action_mode="pd_ff")
+    policy = MPCPolicy(env)
+    assert (COSTS / f"{policy.task.cost_name}.toml").exists()
+    assert policy.task.model.nx == 36 and policy.horizon * policy.node_dt == pytest.approx(0.5)
+    obs, _ = env.reset(seed=0)
+    action = policy.act(obs)
+    assert action.shape == (24,) and np.isfinite(action).all()
+    spec = env.unwrapped.nominal_model()
+    assert np.abs(action[12:]).max() <= spec.torque_limit + 1e-4
+    env.close()
+
+
+def test_hyq_stands_through_a_push_and_a_plank():
+    # Seed 1: a 224 N push at 2 s, then the plank under LH from 2.5 s.
+    outcome, policy, _ = run("nocgym/HyQ-Stand-v0", 4.5, seed=1)
+    assert outcome["falls"] == 0 and outcome["max_orientation_error"] < 0.05
+    assert policy.failures == 0 and policy.fallbacks == 0
+
+
+def test_anymal_squat_jump_takes_off_at_the_commanded_velocity():
+    outcome, policy, contacts = run("nocgym/ANYmal-SquatJump-v0", 1.6)
+    assert outcome["falls"] == 0
+    (takeoff,) = outcome["takeoff_velocities"]
+    assert abs(takeoff - 1.0) < 0.15  # thesis: 0.1 m/s over the 1 m/s command
+    assert outcome["flight_times"][0] > 0  # all four feet left the ground
+    assert outcome["torque_peak"] < 40.0
+
+
+def test_hyq_trots_in_place_on_diagonal_pairs():
+    outcome, policy, contacts = run("nocgym/HyQ-Trot-v0", 2.0, trot_command=(0, 0, 0))
+    assert outcome["falls"] == 0 and outcome["max_orientation_error"] < np.radians(5)
+    # No contact schedule is given: the diagonal pairs alternate on their own.
+    lf, lh, rf, rh = contacts[50:].T.astype(bool)
+    diagonal = ((lf & rh & ~lh & ~rf) | (lh & rf & ~lf & ~rh)).mean()
+    assert diagonal > 0.3
+
+
+def test_a_quadruped_cost_must_choose_its_terminal_cost():
+    env = gym.make("nocgym/HyQ-Stand-v0", action_mode="pd_ff")
+    with pytest.raises(ValueError, match="unknown cost key"):
+        MPCPolicy(env, cost={"cost": {"Q_lqr": [1.0] * 36}})
+    with pytest.raises(ValueError, match="contact"):
+        MPCPolicy(env, cost={"contact": {"stiffness_sharpness": 0.0}})
+    env.close()
