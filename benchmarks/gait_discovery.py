@@ -3,11 +3,12 @@
 Offline iLQR on the whole-body model with the smooth contact model of eq. 3.34, from a
 stance initial policy (the standing gravity torques and the joint PD), with no contact
 schedule: the cost asks the base to follow a straight path to 2 m ahead at constant speed,
-level and at standing height, to end there, and regularizes the joints and torques. The feet's contacts in the optimized trajectory
-(foot height under 1 cm) give the gait: the script scores how well each foot pairing
-moves together (trot: diagonals; pace: sides; bound: front and hind pairs; pronk: all)
-and plots the contact pattern over time, as Paper II's figures do. Variants change the
-time allowed (the speed) and the joint regularization.
+level and at standing height, to end there, and regularizes the joints and torques. The
+feet's contacts in the optimized trajectory (foot height under 1 cm) give the gait: the
+script scores how well each foot pairing moves together (trot: diagonals; pace: sides;
+bound: front and hind pairs; pronk: all) and plots the contact pattern over time, as
+Paper II's figures do. Variants change the time allowed (the speed) and the joint
+regularization.
 
 ``python -m benchmarks.gait_discovery [--quick] [--robot hyq|anymal]``; writes
 ``results/gait_discovery.json`` and ``results/gait_discovery.png``.

@@ -50,7 +50,7 @@ def test_hyq_stands_through_a_push_and_a_plank():
 
 
 def test_anymal_squat_jump_takes_off_at_the_commanded_velocity():
-    outcome, policy, contacts = run("nocgym/ANYmal-SquatJump-v0", 1.6)
+    outcome, _, _ = run("nocgym/ANYmal-SquatJump-v0", 1.6)
     assert outcome["falls"] == 0
     (takeoff,) = outcome["takeoff_velocities"]
     assert abs(takeoff - 1.0) < 0.15  # thesis: 0.1 m/s over the 1 m/s command
@@ -59,7 +59,7 @@ def test_anymal_squat_jump_takes_off_at_the_commanded_velocity():
 
 
 def test_hyq_trots_in_place_on_diagonal_pairs():
-    outcome, policy, contacts = run("nocgym/HyQ-Trot-v0", 2.0, trot_command=(0, 0, 0))
+    outcome, _, contacts = run("nocgym/HyQ-Trot-v0", 2.0, trot_command=(0, 0, 0))
     assert outcome["falls"] == 0 and outcome["max_orientation_error"] < np.radians(5)
     # No contact schedule is given: the diagonal pairs alternate on their own.
     lf, lh, rf, rh = contacts[50:].T.astype(bool)
