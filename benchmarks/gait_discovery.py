@@ -6,7 +6,7 @@ schedule: the cost asks the base to follow a straight path to 2 m ahead at const
 level and at standing height, to end there, and regularizes the joints and torques. The
 feet's contacts in the optimized trajectory (foot height under 1 cm) give the gait: the
 script scores how well each foot pairing moves together (trot: diagonals; pace: sides;
-bound: front and hind pairs; pronk: all) and plots the contact pattern over time, as
+bound: front and hind pairs) and how much of the time all feet are in the air, and plots the contact pattern over time, as
 Paper II's figures do. Variants change the time allowed (the speed) and the joint
 regularization.
 
@@ -64,7 +64,8 @@ ROBOTS = {"hyq": HyQEnv, "anymal": ANYmalEnv}
 
 def gait_scores(contact: np.ndarray) -> dict[str, float]:
     """Share of the stepping time in which each gait's pairs move together and the two
-    pairs differ (contact: steps x 4 booleans); pronk: all four together."""
+    pairs differ (contact: steps x 4 booleans), and the share with all four feet in the
+    air (flight)."""
     stepping = ~contact.all(axis=1)  # not all four feet down
     n = max(1, int(stepping.sum()))
     c = contact[stepping]
@@ -72,8 +73,18 @@ def gait_scores(contact: np.ndarray) -> dict[str, float]:
     for gait, ((a, b), (d, e)) in GAITS.items():
         together = (c[:, a] == c[:, b]) & (c[:, d] == c[:, e]) & (c[:, a] != c[:, d])
         scores[gait] = float(together.sum()) / n
-    scores["pronk"] = float((~c.any(axis=1)).sum()) / n
+    scores["flight"] = float((~c.any(axis=1)).sum()) / n
     return scores
+
+
+def gait_name(contact: np.ndarray) -> str:
+    """The gait whose pairings fit best; "flying" when a fifth of the stepping time or
+    more has all feet in the air."""
+    if (~contact.all(axis=1)).mean() < 0.05:
+        return "no steps"
+    scores = gait_scores(contact)
+    best = max(GAITS, key=scores.get)
+    return f"flying {best}" if scores["flight"] >= 0.2 else best
 
 
 def optimize(robot: str, horizon: float, joint_scale: float, iterations: int) -> dict:
@@ -129,7 +140,7 @@ def optimize(robot: str, horizon: float, joint_scale: float, iterations: int) ->
     contact = feet < CONTACT_HEIGHT
     scores = gait_scores(contact)
     stepping = float((~contact.all(axis=1)).mean())
-    gait = max(scores, key=scores.get) if stepping > 0.05 else "no steps"
+    gait = gait_name(contact)
     return {
         "robot": robot,
         "horizon_s": horizon,
