@@ -15,8 +15,10 @@ and line search, as Fig. 3.8.
 
 The peer: crocoddyl's FDDP on its ANYmal walking example with about 125 nodes and 2
 threads, one iteration, run in its own virtual environment (``crocoddyl_peer``); ours:
-one iLQR and one GNMS iteration on ANYmal at 125 nodes, with the thesis's 4 substeps and
-with one integrator step per node (crocoddyl's own discretization).
+one iLQR and one GNMS iteration on ANYmal at 125 nodes with the thesis's 4 substeps (the
+updates above). Crocoddyl integrates each node in one Euler step of rigid-contact
+dynamics; our contact model is stiff enough that one 4 ms symplectic Euler step per node
+diverges, so the comparison is at 4 model evaluations per node against its one.
 
 ``python -m benchmarks.nmpc_quadruped [--quick] [--no-peer]``.
 """
@@ -129,11 +131,7 @@ def main(quick: bool = False, peer: bool = True) -> bool:
 
         start = time.perf_counter()
         croc = crocoddyl_one_iteration(nodes=125, threads=2, repeats=5 if quick else 20)
-        ours = {
-            f"{method}_{sub}_substeps": measure("anymal", method, 0.5 if quick else 1.5, sub)
-            for method in ("ilqr", "gnms")
-            for sub in (SUBSTEPS, 1)
-        }
+        ours = {r["method"]: r for r in rows if r["robot"] == "anymal"}
         fddp = croc["one_iteration_stats_s"]["median"] * 1e3
         out["peer"] = {
             "crocoddyl_fddp": croc,

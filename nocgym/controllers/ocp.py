@@ -71,7 +71,9 @@ class Solution:
     @property
     def ok(self) -> bool:
         return bool(self.info.get("status", "").startswith("ok")) and bool(
-            np.isfinite(self.inputs).all() and np.isfinite(self.gains).all()
+            np.isfinite(self.inputs).all()
+            and np.isfinite(self.gains).all()
+            and np.isfinite(self.states).all()
         )
 
 

@@ -250,7 +250,9 @@ class QuadrupedTask:
         pass
 
     def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
-        targets = self.pose if planned is None else planned[6:NQ]
+        targets = self.pose
+        if planned is not None and np.isfinite(planned[6:NQ]).all():
+            targets = np.clip(planned[6:NQ], self.spec.position_lower, self.spec.position_upper)
         # The robot adds its PD to the feedforward: keep the sum, at the measured joint
         # state, inside the torque limit.
         x, spec = self._last_state, self.spec
