@@ -14,6 +14,7 @@ Episodes run two at a time, each solver on one thread. ``--quick``: fewer seeds.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import time
@@ -137,16 +138,14 @@ def main(quick: bool = False, names: list[str] | None = None, workers: int = 2) 
             results[job[0]].append(run)
     rows = [summarize(name, env_id, results[name]) for name, env_id, *_ in tasks]
     load = [round(v, 2) for v in os.getloadavg()]
-    write_json_atomic(
-        RESULTS,
-        {
-            "profile": "nominal",
-            "action_mode": "pd_ff",
-            "load_average": load,
-            "wall_s": round(time.perf_counter() - start, 1),
-            "tasks": rows,
-        },
-    )
+    for r in rows:
+        r["load_average"] = load
+        r["wall_s"] = round(time.perf_counter() - start, 1)
+    if names and RESULTS.exists():  # a rerun of some tasks keeps the others' rows
+        kept = json.loads(RESULTS.read_text())["tasks"]
+        fresh = {r["task"]: r for r in rows}
+        rows = [fresh.pop(r["task"], r) for r in kept] + list(fresh.values())
+    write_json_atomic(RESULTS, {"profile": "nominal", "action_mode": "pd_ff", "tasks": rows})
     for r in rows:
         print(
             f"{r['task']:<30} {r['success']}/{r['episodes']} falls {r['falls']} "
