@@ -6,9 +6,9 @@ schedule: the cost asks the base to follow a straight path to 2 m ahead at const
 level and at standing height, to end there, and regularizes the joints and torques. The
 feet's contacts in the optimized trajectory (foot height under 1 cm) give the gait: the
 script scores how well each foot pairing moves together (trot: diagonals; pace: sides;
-bound: front and hind pairs) and how much of the time all feet are in the air, and plots the contact pattern over time, as
-Paper II's figures do. Variants change the time allowed (the speed) and the joint
-regularization.
+bound: front and hind pairs) and how much of the time all feet are in the air, and
+plots the contact pattern over time, as Paper II's figures do. Variants change the time
+allowed (the speed) and the joint regularization.
 
 ``python -m benchmarks.gait_discovery [--quick] [--robot hyq|anymal]``; writes
 ``results/gait_discovery.json`` and ``results/gait_discovery.png``.
