@@ -79,6 +79,25 @@ struct EulerZYX {
 
 double sigmoid(double z) { return 1 / (1 + std::exp(-z)); }
 
+// A foot centre r (in joint j's frame, rotation R, centre velocity wl in that frame): its
+// point Jacobian Jp (world axes), the derivative of its velocity in q, dpdot_dq, and the
+// joint's angular Jacobian (joint frame). Needs a kinematics pass that filled data.J,
+// oMi and ov.
+template <class JpOut, class DqOut>
+void foot_derivatives(const pin::Model& m, pin::Data& d, int j, const Vector3d& r,
+                      const Matrix3d& R, const Vector3d& wl, JpOut&& Jp, DqOut&& dpdot_dq,
+                      Mat3X& J_angular) {
+  const int n = m.nv;
+  Mat6X Jl = Mat6X::Zero(6, n), dnu_dq = Mat6X::Zero(6, n), dnu_dv = Mat6X::Zero(6, n);
+  pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
+  pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
+  const Matrix3d rx = skew(r);
+  J_angular = Jl.bottomRows<3>();
+  Jp.noalias() = R * (Jl.topRows<3>() - rx * J_angular);
+  dpdot_dq.noalias() =
+      R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() - skew(wl) * J_angular);
+}
+
 }  // namespace
 
 struct QuadrupedModel::Impl {
@@ -312,24 +331,16 @@ void QuadrupedModel::flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, Mat
   // dF/dq = dF/dh n' Jp - d sig dpdot/dq and dF/dv = -d sig Jp. Pinocchio's derivative
   // holds f fixed in the joint frame, so the rotation of a world-fixed F adds R [f]x J_ang.
   MatrixXd Jc(3 * nf, n), G(3 * nf, 2 * n);
-  Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
+  Mat3X J_angular(3, n);
   for (int i = 0; i < nf; ++i) {
     const auto& [j, r] = feet_[i];
     const FootState& s = fs[i];
-    Jl.setZero();
-    pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
-    dnu_dq.setZero();
-    dnu_dv.setZero();
-    pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
-    const Matrix3d rx = skew(r);
     auto Jp = Jc.middleRows(3 * i, 3);
-    Jp.noalias() = s.R * (Jl.topRows<3>() - rx * Jl.bottomRows<3>());
     auto Gq = G.block(3 * i, 0, 3, n);
-    Gq.noalias() = s.R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() -
-                          skew(s.wl) * Jl.bottomRows<3>());
+    foot_derivatives(m, d, j, r, s.R, s.wl, Jp, Gq, J_angular);  // Gq: dpdot/dq for now
     Gq *= -contact_.damping * s.sig;
     Gq.noalias() += s.dF_dh * (normal_.transpose() * Jp);
-    Gq.noalias() += s.R * skew(s.f) * Jl.bottomRows<3>();
+    Gq.noalias() += s.R * skew(s.f) * J_angular;
     G.block(3 * i, n, 3, n) = -contact_.damping * s.sig * Jp;
   }
   // Pinocchio fills the upper triangle of M^-1.
@@ -382,7 +393,6 @@ MatrixXd QuadrupedModel::contact_forces(const VectorXd& x, MatrixXd* dF_dx) cons
   const EulerZYX e(x.segment<3>(3));
   MatrixXd F(feet_.size(), 3);
   if (dF_dx) dF_dx->setZero(3 * feet_.size(), nx());
-  Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
   for (size_t i = 0; i < feet_.size(); ++i) {
     const auto& [j, r] = feet_[i];
     const pin::SE3& M = d.oMi[j];
@@ -395,15 +405,8 @@ MatrixXd QuadrupedModel::contact_forces(const VectorXd& x, MatrixXd* dF_dx) cons
     double sig;
     F.row(i) = contact_force(contact_, normal_, h, pdot, &dF_dh, &sig).transpose();
     if (!dF_dx) continue;
-    Jl.setZero();
-    pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
-    dnu_dq.setZero();
-    dnu_dv.setZero();
-    pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
-    const Matrix3d rx = skew(r);
-    const Mat3X Jp = R * (Jl.topRows<3>() - rx * Jl.bottomRows<3>());
-    const Mat3X dpdot_dq =
-        R * (dnu_dq.topRows<3>() - rx * dnu_dq.bottomRows<3>() - skew(wl) * Jl.bottomRows<3>());
+    Mat3X Jp(3, n), dpdot_dq(3, n), J_angular(3, n);
+    foot_derivatives(m, d, j, r, R, wl, Jp, dpdot_dq, J_angular);
     const Mat3X dq = dF_dh * (normal_.transpose() * Jp) - contact_.damping * sig * dpdot_dq;
     auto rows = dF_dx->middleRows(3 * i, 3);
     rows.leftCols<3>() = dq.leftCols<3>() * e.R.transpose();
