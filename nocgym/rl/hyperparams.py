@@ -1,4 +1,9 @@
-"""Per-env hyperparameter files of the SB3 baselines (``hyperparams/<algo>.toml``)."""
+"""Per-env hyperparameter files of the SB3 baselines (``hyperparams/<algo>.toml``).
+
+These TOML files are the one source of the baselines' settings: ``nocgym train`` reads
+them, and the rl-zoo3 files beside them (``<algo>.yml``) are generated from them
+(``nocgym.rl.zoo``).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 ALGOS = ("ppo", "sac")
 FOLDER = Path(__file__).parent / "hyperparams"
 ACTIVATIONS = ("tanh", "relu", "elu")
@@ -14,8 +21,8 @@ ACTIVATIONS = ("tanh", "relu", "elu")
 # Keys this package reads itself; every other key goes to the SB3 algorithm.
 OWN_KEYS = {
     "timesteps": int,
-    "minutes": float,
     "n_envs": int,
+    "checkpoint_freq": int,
     "eval_freq": int,
     "eval_episodes": int,
     "norm_obs": bool,
@@ -24,6 +31,9 @@ OWN_KEYS = {
     "activation": str,
     "log_std_init": float,
 }
+# Keys that may be left out: ``max_minutes`` caps one sitting's wall-clock time (a run
+# stopped by it checkpoints and continues when the same command is given again).
+OPTIONAL_KEYS = {"max_minutes": float}
 ALGO_KEYS = {
     "ppo": {
         "n_steps",
@@ -60,8 +70,8 @@ class Hyperparams:
     algo: str
     env_id: str
     timesteps: int
-    minutes: float
     n_envs: int
+    checkpoint_freq: int
     eval_freq: int
     eval_episodes: int
     norm_obs: bool
@@ -69,6 +79,7 @@ class Hyperparams:
     net_arch: list[int]
     activation: str
     log_std_init: float
+    max_minutes: float | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def policy_kwargs(self) -> dict[str, Any]:
@@ -81,9 +92,18 @@ class Hyperparams:
 
     def as_dict(self) -> dict[str, Any]:
         return {
-            **{k: getattr(self, k) for k in ("algo", "env_id", *OWN_KEYS)},
+            **{k: getattr(self, k) for k in ("algo", "env_id", *OWN_KEYS, *OPTIONAL_KEYS)},
             **self.algo_kwargs,
         }
+
+    def identity(self) -> dict[str, Any]:
+        """The settings that make two runs the same run: all but the budget and its caps.
+
+        A run may be continued with a larger ``timesteps``, another ``max_minutes``,
+        ``checkpoint_freq`` or evaluation schedule; any other change is another run.
+        """
+        budget = ("timesteps", "max_minutes", "checkpoint_freq", "eval_freq", "eval_episodes")
+        return {k: v for k, v in self.as_dict().items() if k not in budget}
 
 
 def load_hyperparams(
@@ -103,7 +123,7 @@ def load_hyperparams(
     if "defaults" not in table:
         raise ValueError(f"{path}: needs a [defaults] table")
     merged: dict[str, Any] = {}
-    known = set(OWN_KEYS) | ALGO_KEYS[algo]
+    known = set(OWN_KEYS) | set(OPTIONAL_KEYS) | ALGO_KEYS[algo]
     for where, part in (
         (f"{path} [defaults]", table["defaults"]),
         (f'{path} ["{env_id}"]', table.get(env_id, {})),
@@ -117,20 +137,26 @@ def load_hyperparams(
     if missing:
         raise ValueError(f"{path}: missing key(s) {missing} in [defaults]")
     own = {}
-    for key, kind in OWN_KEYS.items():
+    for key, kind in {**OWN_KEYS, **OPTIONAL_KEYS}.items():
+        if key not in merged:
+            continue
         value = merged.pop(key)
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
             raise ValueError(f"{algo} {env_id}: {key} must be {kind.__name__}, got {value!r}")
         own[key] = value
+    if not np.isfinite(own["log_std_init"]):
+        raise ValueError(f"{algo} {env_id}: log_std_init must be finite, got {own['log_std_init']}")
     if own["activation"] not in ACTIVATIONS:
         raise ValueError(f"{algo} {env_id}: activation must be one of {ACTIVATIONS}")
     if not all(isinstance(n, int) and n > 0 for n in own["net_arch"]):
         raise ValueError(f"{algo} {env_id}: net_arch must be a list of layer widths")
-    for key in ("timesteps", "n_envs", "eval_freq", "eval_episodes"):
+    for key in ("timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq"):
         if own[key] < 1:
             raise ValueError(f"{algo} {env_id}: {key} must be >= 1, got {own[key]}")
-    if not own["minutes"] > 0:
-        raise ValueError(f"{algo} {env_id}: minutes must be > 0, got {own['minutes']}")
+    if "max_minutes" in own and not 0 < own["max_minutes"] < float("inf"):
+        raise ValueError(
+            f"{algo} {env_id}: max_minutes must be > 0 and finite, got {own['max_minutes']}"
+        )
     return Hyperparams(algo=algo, env_id=env_id, algo_kwargs=merged, **own)

@@ -1,18 +1,48 @@
-"""Train a PPO or SAC baseline on one env within a step and wall-clock budget.
+"""Train a PPO or SAC baseline on one env: a step budget, checkpoints, resumption.
 
-The env is wrapped as the policy file records: actions rescaled to [-1, 1]
-(``RescaleAction``), observations (and for PPO rewards) normalized by ``VecNormalize``.
-An ``EvalCallback`` evaluates the deterministic policy on a separate env copy; its
-returns and success rates are the training curve. TensorBoard logs go to
-``out/tensorboard`` (``tensorboard=``) when TensorBoard is installed.
+One run is (algorithm, env id, training profile, seed). It trains until its budget of
+env steps (``timesteps``, summed over the env copies) is spent; an optional wall-clock
+cap (``max_minutes``) ends one sitting early. Every ``checkpoint_freq`` env steps, at
+the end, at the cap and on Ctrl-C the run writes a checkpoint (model, ``VecNormalize``
+statistics, SAC's replay buffer, the step count, the evaluations so far); the same
+command given again continues from it, and a run whose budget is spent is skipped. A
+larger ``timesteps`` continues a finished run. A resumed run is the same algorithm on
+the same data stream, but not bit-identical to an uninterrupted one (random generators
+restart).
+
+The env copies are spread over one worker process per core (``ShardedVecEnv``); with
+one worker they step in this process. Observations (and for PPO rewards) are
+normalized by ``VecNormalize``. nocgym envs act in ``[-1, 1]`` and are not wrapped; an
+env with other action bounds is wrapped in ``UnitActions`` (``RescaleAction``'s map).
+The deterministic policy is evaluated on separate env copies (one per evaluation
+episode, stepped together) every ``eval_freq`` env steps (never later than the budget)
+and at the end, each time on the same seeded episodes; those evaluations are the
+training curve.
+
+Files of a run, under ``out`` (default ``out/train``)::
+
+    runs/ALGO/PROFILE/seedS/ENV/checkpoint/   the latest checkpoint (pickles: yours)
+    policies/ALGO/PROFILE/seedS/ENV.zip       SB3's zip, with ENV.json (the sidecar) and
+                                              ENV.vecnormalize.pkl (nocgym.rl.artifact)
+    training/ALGO/PROFILE/seedS/ENV.json      the training curve
+    tensorboard/                              TensorBoard logs, when it is installed
+
+``publish`` copies the policy files and the curve of a finished run into the same
+layout under ``leaderboards/policies`` and ``leaderboards/training``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import json
+import os
 import platform
-import tempfile
+import shutil
+import signal
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,12 +50,13 @@ import gymnasium as gym
 import numpy as np
 
 from nocgym.io import write_json_atomic
-from nocgym.rl.artifact import save_artifact
+from nocgym.rl.artifact import save_artifact, sidecar_of, vecnormalize_of
 from nocgym.rl.hyperparams import Hyperparams, load_hyperparams
 
-POLICIES = Path("leaderboards/policies")
-CURVES = Path("leaderboards/training")
-TENSORBOARD = Path("out/tensorboard")
+OUT = Path("out/train")
+LEADERBOARDS = Path("leaderboards")
+EVAL_SEED = 10_000  # evaluation episodes are seeded EVAL_SEED + training seed
+INFO_KEYS = ("is_success", "outcome", "episode")  # what training reads of a step's info
 
 
 def env_name(env_id: str) -> str:
@@ -33,36 +64,122 @@ def env_name(env_id: str) -> str:
     return env_id.split("/")[-1]
 
 
-def _make(env_id: str):
+def cores() -> int:
+    """The CPUs this process may run on."""
+    return len(os.sched_getaffinity(0))
+
+
+@dataclass(frozen=True)
+class Run:
+    """One training run: (algorithm, env id, training profile, seed) and overrides."""
+
+    algo: str
+    env_id: str
+    profile: str = "nominal"
+    seed: int = 0
+    overrides: dict[str, Any] = field(default_factory=dict, hash=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not isinstance(self.profile, str) or not self.profile:
+            raise ValueError(f"profile must be a profile name, got {self.profile!r}")
+
+    @property
+    def rel(self) -> Path:
+        """``ALGO/PROFILE/seedS``: where this run's files sit under each folder."""
+        return Path(self.algo) / self.profile / f"seed{self.seed}"
+
+    def hyperparams(self) -> Hyperparams:
+        return load_hyperparams(self.algo, self.env_id, self.overrides)
+
+    def paths(self, out: Path) -> dict[str, Path]:
+        name = env_name(self.env_id)
+        return {
+            "run": out / "runs" / self.rel / name,
+            "policy": out / "policies" / self.rel / f"{name}.zip",
+            "curve": out / "training" / self.rel / f"{name}.json",
+        }
+
+    def label(self) -> str:
+        return f"{self.algo} {self.env_id} {self.profile} seed {self.seed}"
+
+
+# -- envs -----------------------------------------------------------------------------
+def make_env(env_id: str, profile: str) -> gym.Env:
+    """The training env: ``gym.make`` with the profile, in ``[-1, 1]`` actions."""
     import nocgym  # noqa: F401  (registers the envs in a fresh process)
+    from nocgym.rl.wrappers import UnitActions, unit_box
 
-    return gym.wrappers.RescaleAction(gym.make(env_id), -1.0, 1.0)
+    env = gym.make(env_id, profile=profile)
+    return env if unit_box(env.action_space) else UnitActions(env)
 
 
-def _budget_callback(hp: Hyperparams, progress: bool):
+def _monitored(env_id: str, profile: str) -> gym.Env:
+    from stable_baselines3.common.monitor import Monitor
+
+    return Monitor(make_env(env_id, profile))
+
+
+def vec_env(env_id: str, profile: str, n_envs: int, workers: int, seed: int) -> Any:
+    """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded."""
+    from functools import partial
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from nocgym.rl.vec import ShardedVecEnv
+
+    fns = [partial(_monitored, env_id, profile)] * n_envs
+    workers = max(1, min(workers, n_envs))
+    venv = DummyVecEnv(fns) if workers == 1 else ShardedVecEnv(fns, workers, info_keys=INFO_KEYS)
+    venv.seed(seed)
+    return venv
+
+
+# -- callbacks ------------------------------------------------------------------------
+def _callbacks(
+    run: Run,
+    hp: Hyperparams,
+    state: dict[str, Any],
+    evaluate: Callable[[], None],
+    checkpoint: Callable[[], None],
+    progress: bool,
+) -> list[Any]:
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm import tqdm
 
-    class Budget(BaseCallback):
-        """Stops training at the wall-clock budget; shows progress in env steps."""
+    class Schedule(BaseCallback):
+        """Evaluations and checkpoints on their schedules; the wall-clock cap; progress."""
 
         def _on_training_start(self) -> None:
             self.started = time.perf_counter()
-            self.stopped_by = "timesteps"
+            done = self.num_timesteps
+            evals = state["evals"]["timesteps"]
+            self.next_eval = _next(evals[-1] if evals else 0, state["eval_freq"])
+            self.next_checkpoint = _next(done, hp.checkpoint_freq)
             self.bar = tqdm(
                 total=hp.timesteps,
-                desc=f"{hp.algo} {env_name(hp.env_id)}",
+                initial=done,
+                desc=run.label(),
                 unit="step",
                 disable=not progress,
                 smoothing=0.05,
             )
 
         def _on_step(self) -> bool:
-            self.bar.n = self.num_timesteps
+            n = self.num_timesteps
+            self.bar.n = n
             if self.n_calls % 50 == 0:
                 self.bar.refresh()
-            if time.perf_counter() - self.started > 60.0 * hp.minutes:
-                self.stopped_by = "time"
+            if n >= self.next_eval:
+                evaluate()
+                self.next_eval = _next(n, state["eval_freq"])
+            if n >= self.next_checkpoint:
+                checkpoint()
+                self.next_checkpoint = _next(n, hp.checkpoint_freq)
+            cap = hp.max_minutes
+            if cap is not None and time.perf_counter() - self.started > 60.0 * cap:
+                state["stopped_by"] = "max_minutes"
                 return False
             return True
 
@@ -70,126 +187,370 @@ def _budget_callback(hp: Hyperparams, progress: bool):
             self.bar.n = self.num_timesteps
             self.bar.close()
 
-    return Budget()
+    return [Schedule()]
 
 
-def train(
-    algo: str,
-    env_id: str,
-    *,
-    seed: int = 0,
-    overrides: dict[str, Any] | None = None,
-    policies: Path = POLICIES,
-    curves: Path = CURVES,
-    tensorboard: Path | None = TENSORBOARD,
-    progress: bool = True,
-) -> dict[str, Any]:
-    """Trains ``algo`` on ``env_id``; writes the policy file, its sidecar and the curve.
+def _next(done: int, every: int) -> int:
+    """The first multiple of ``every`` above ``done``."""
+    return (done // every + 1) * every
 
-    Returns the sidecar's content (budget used, final evaluation, hyperparameters).
-    """
-    import nocgym
 
-    if env_id not in nocgym.ENVS:
-        raise ValueError(f"unknown env {env_id!r}; known: {sorted(nocgym.ENVS)}")
-    hp = load_hyperparams(algo, env_id, overrides)
-    import stable_baselines3 as sb3
+# -- checkpoints ----------------------------------------------------------------------
+def _write_checkpoint(folder: Path, model: Any, venv: Any, state: dict[str, Any]) -> None:
+    """Writes the checkpoint into a fresh folder, then swaps it in (old one kept until then)."""
+    tmp, old = folder.with_name("checkpoint.tmp"), folder.with_name("checkpoint.old")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    model.save(tmp / "model.zip")
+    venv.save(tmp / "vecnormalize.pkl")
+    if hasattr(model, "replay_buffer") and model.replay_buffer is not None:
+        model.save_replay_buffer(tmp / "replay_buffer.pkl")
+    write_json_atomic(tmp / "state.json", state)
+    shutil.rmtree(old, ignore_errors=True)
+    if folder.exists():
+        folder.rename(old)
+    tmp.rename(folder)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _checkpoint_folder(run_dir: Path) -> Path | None:
+    for name in ("checkpoint", "checkpoint.old"):  # .old: a swap that was interrupted
+        if (run_dir / name / "state.json").is_file():
+            return run_dir / name
+    return None
+
+
+def read_state(run_dir: Path) -> dict[str, Any] | None:
+    """The state of a run's latest checkpoint, or None."""
+    folder = _checkpoint_folder(run_dir)
+    return json.loads((folder / "state.json").read_text()) if folder else None
+
+
+def status(run: Run, out: Path = OUT) -> str:
+    """``"done"`` (budget spent, policy written), ``"partial"`` (a checkpoint) or ``"new"``."""
+    hp = run.hyperparams()
+    paths = run.paths(Path(out))
+    state = read_state(paths["run"])
+    if state is None or state["identity"] != hp.identity():
+        return "new"
+    if state["timesteps_done"] >= hp.timesteps and sidecar_of(paths["policy"]).is_file():
+        return "done"
+    return "partial"
+
+
+# -- the run --------------------------------------------------------------------------
+def _policy_kwargs(hp: Hyperparams) -> dict[str, Any]:
     import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import EvalCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecNormalize
 
-    torch.set_num_threads(1)  # small networks: threads cost more than they give
-    venv = VecNormalize(
-        make_vec_env(lambda: _make(env_id), n_envs=hp.n_envs, seed=seed),
-        norm_obs=hp.norm_obs,
-        norm_reward=hp.norm_reward,
-        gamma=hp.algo_kwargs.get("gamma", 0.99),
-    )
-    eval_env = VecNormalize(
-        make_vec_env(lambda: _make(env_id), n_envs=1, seed=10_000 + seed),
-        norm_obs=hp.norm_obs,
-        norm_reward=False,
-        training=False,
-    )
     kw = hp.policy_kwargs()
-    policy_kwargs = {
+    return {
         "net_arch": kw["net_arch"],
         "activation_fn": {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU}[
             kw["activation"]
         ],
         "log_std_init": kw["log_std_init"],
     }
-    name = env_name(env_id)
-    tb = tensorboard if tensorboard and importlib.util.find_spec("tensorboard") else None
-    cls = {"ppo": PPO, "sac": SAC}[algo]
-    model = cls(
-        "MlpPolicy",
-        venv,
-        seed=seed,
-        device="cpu",
-        verbose=0,
-        policy_kwargs=policy_kwargs,
-        tensorboard_log=str(tb) if tb else None,
-        **hp.algo_kwargs,
+
+
+def _evaluations(model: Any, venv: Any, eval_env: Any, seed: int, episodes: int) -> tuple:
+    """Returns and successes of ``episodes`` deterministic episodes on the same seeds."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import sync_envs_normalization
+
+    sync_envs_normalization(venv, eval_env)
+    eval_env.seed(EVAL_SEED + seed)
+    successes: list[float] = []
+
+    def on_step(local: dict[str, Any], _: dict[str, Any]) -> None:
+        if local["done"]:
+            successes.append(float(bool(local["info"].get("is_success", False))))
+
+    returns, _ = evaluate_policy(
+        model,
+        eval_env,
+        n_eval_episodes=episodes,
+        deterministic=True,
+        return_episode_rewards=True,
+        warn=False,
+        callback=on_step,
     )
-    budget = _budget_callback(hp, progress)
-    with tempfile.TemporaryDirectory() as log:
-        evaluator = EvalCallback(
-            eval_env,
-            n_eval_episodes=hp.eval_episodes,
-            eval_freq=max(1, hp.eval_freq // hp.n_envs),
-            log_path=log,
-            deterministic=True,
-            verbose=0,
-            warn=False,
+    return [float(r) for r in returns], successes[:episodes]
+
+
+def _loadavg() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def train(
+    algo: str,
+    env_id: str,
+    *,
+    profile: str = "nominal",
+    seed: int = 0,
+    overrides: dict[str, Any] | None = None,
+    out: str | Path = OUT,
+    workers: int | None = None,
+    tensorboard: bool = True,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Trains (or continues, or skips) one run; writes its policy files and curve.
+
+    ``workers``: processes stepping the env copies (default: one per core, at most
+    ``n_envs``). Returns the sidecar's content (budget, sittings with wall time, load
+    and cores, final evaluation, hyperparameters); ``meta["skipped"]`` is true when the
+    run was already finished. Raises ``ValueError`` for an unknown env, algorithm,
+    profile or hyperparameter, or a checkpoint of a run with other settings.
+    """
+    import nocgym
+
+    if env_id not in nocgym.ENVS:
+        raise ValueError(f"unknown env {env_id!r}; known: {sorted(nocgym.ENVS)}")
+    run = Run(algo, env_id, profile, seed, dict(overrides or {}))
+    hp = run.hyperparams()
+    out = Path(out)
+    paths = run.paths(out)
+    workers = cores() if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    try:
+        gym.make(env_id, profile=profile).close()
+    except ValueError as e:
+        raise ValueError(f"{env_id} with profile {profile!r}: {e}") from None
+    state = read_state(paths["run"])
+    if state is not None and state["identity"] != hp.identity():
+        diff = sorted(
+            k
+            for k in set(state["identity"]) | set(hp.identity())
+            if state["identity"].get(k) != hp.identity().get(k)
         )
+        raise ValueError(
+            f"{paths['run']} holds a checkpoint of {run.label()} with other settings "
+            f"({', '.join(diff)} differ); write to another --out to train these settings"
+        )
+    if state is not None and state["timesteps_done"] >= hp.timesteps:
+        side = sidecar_of(paths["policy"])
+        if side.is_file():
+            return {**json.loads(side.read_text()), "skipped": True}
+
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    torch.set_num_threads(1)  # small networks: threads cost more than they give
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    gamma = hp.algo_kwargs.get("gamma", 0.99)
+    base = vec_env(env_id, profile, hp.n_envs, workers, seed)
+    eval_env = VecNormalize(  # one copy per episode, stepped together in this process
+        DummyVecEnv([lambda: _monitored(env_id, profile)] * hp.eval_episodes),
+        norm_obs=hp.norm_obs,
+        norm_reward=False,
+        training=False,
+        gamma=gamma,
+    )
+    tb = out / "tensorboard" if tensorboard and importlib.util.find_spec("tensorboard") else None
+    folder = _checkpoint_folder(paths["run"])
+    try:
+        if folder is not None:  # our own checkpoint: unpickled, as SB3 does
+            venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), base)
+            venv.training = True
+            model = cls.load(
+                folder / "model.zip",
+                env=venv,
+                device="cpu",
+                tensorboard_log=str(tb) if tb else None,
+            )
+            if (folder / "replay_buffer.pkl").is_file():
+                model.load_replay_buffer(folder / "replay_buffer.pkl")
+        else:
+            venv = VecNormalize(base, norm_obs=hp.norm_obs, norm_reward=hp.norm_reward, gamma=gamma)
+            model = cls(
+                "MlpPolicy",
+                venv,
+                seed=seed,
+                device="cpu",
+                verbose=0,
+                policy_kwargs=_policy_kwargs(hp),
+                tensorboard_log=str(tb) if tb else None,
+                **hp.algo_kwargs,
+            )
+            state = {
+                "run": {"algo": algo, "env_id": env_id, "profile": profile, "seed": seed},
+                "identity": hp.identity(),
+                "timesteps_done": 0,
+                "wall_seconds": 0.0,
+                "sittings": [],
+                "evals": {"timesteps": [], "returns": [], "successes": []},
+            }
+        assert state is not None
+        state["eval_freq"] = min(hp.eval_freq, hp.timesteps)  # at least one in the budget
+        state["stopped_by"] = "timesteps"
+        sitting = {
+            "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "from_timesteps": int(model.num_timesteps),
+            "workers": min(workers, hp.n_envs),
+            "cores": cores(),
+            "loadavg_start": _loadavg(),
+        }
         started = time.perf_counter()
-        model.learn(hp.timesteps, callback=[budget, evaluator], tb_log_name=f"{algo}_{name}")
-        wall = time.perf_counter() - started
-        evals = np.load(Path(log) / "evaluations.npz") if evaluator.evaluations_timesteps else None
+
+        def evaluate() -> None:
+            returns, successes = _evaluations(model, venv, eval_env, seed, hp.eval_episodes)
+            ev = state["evals"]
+            ev["timesteps"].append(int(model.num_timesteps))
+            ev["returns"].append(returns)
+            ev["successes"].append(successes)
+
+        def checkpoint() -> None:
+            now = time.perf_counter()
+            sit = {
+                **sitting,
+                "to_timesteps": int(model.num_timesteps),
+                "wall_seconds": round(now - started, 1),
+                "loadavg_end": _loadavg(),
+            }
+            snapshot = {
+                **state,
+                "timesteps_done": int(model.num_timesteps),
+                "wall_seconds": round(state["wall_seconds"] + now - started, 1),
+                "sittings": [*state["sittings"], sit],
+            }
+            _write_checkpoint(paths["run"] / "checkpoint", model, venv, snapshot)
+
+        remaining = hp.timesteps - int(model.num_timesteps)
+        interrupted = False
+        try:
+            with _sigterm_as_interrupt():
+                model.learn(
+                    remaining,
+                    callback=_callbacks(run, hp, state, evaluate, checkpoint, progress),
+                    reset_num_timesteps=folder is None,
+                    tb_log_name=f"{algo}_{env_name(env_id)}_{profile}_s{seed}",
+                )
+        except KeyboardInterrupt:
+            interrupted = True
+            state["stopped_by"] = "interrupted"
+        ev = state["evals"]["timesteps"]
+        if not interrupted and (not ev or ev[-1] < model.num_timesteps):
+            evaluate()  # the policy that is written is always evaluated
+        checkpoint()
+        state = read_state(paths["run"])
+        assert state is not None
+        if interrupted:
+            raise KeyboardInterrupt
+        meta = _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, nocgym)
+    finally:
+        with contextlib.suppress(Exception):
+            base.close()
+        eval_env.close()
+    return meta
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM ends the run as Ctrl-C does: with a checkpoint."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (a Ray actor, a test runner thread)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, nocgym) -> dict:
+    ev = state["evals"]
+    returns, successes = ev["returns"], ev["successes"]
     curve = {
-        "algo": algo,
-        "env_id": env_id,
-        "timesteps": [] if evals is None else evals["timesteps"].tolist(),
-        "return_mean": [] if evals is None else evals["results"].mean(axis=1).tolist(),
-        "return_std": [] if evals is None else evals["results"].std(axis=1).tolist(),
-        "success_rate": (
-            evals["successes"].mean(axis=1).tolist()
-            if evals is not None and "successes" in evals and evals["successes"].size
-            else []
-        ),
+        "algo": run.algo,
+        "env_id": run.env_id,
+        "profile": run.profile,
+        "seed": run.seed,
+        "timesteps": ev["timesteps"],
+        "return_mean": [float(np.mean(r)) for r in returns],
+        "return_std": [float(np.std(r)) for r in returns],
+        "success_rate": [float(np.mean(s)) if s else None for s in successes],
         "eval_episodes": hp.eval_episodes,
+        "eval_seed": EVAL_SEED + run.seed,
     }
-    write_json_atomic(curves / algo / f"{name}.json", curve)
+    write_json_atomic(paths["curve"], curve)
+    from nocgym.rl.artifact import env_action_map
+    from nocgym.rl.wrappers import unit_box
+
+    raw = gym.make(run.env_id, profile=run.profile)
+    action_map = env_action_map(raw)
+    wrapped = not unit_box(raw.action_space)
+    raw.close()
+    sittings = state["sittings"]
     meta = {
-        "algo": algo,
-        "env_id": env_id,
-        "seed": seed,
+        "algo": run.algo,
+        "env_id": run.env_id,
+        "profile": run.profile,
+        "seed": run.seed,
         "obs_shape": list(venv.observation_space.shape),
         "action_shape": list(venv.action_space.shape),
-        "policy_kwargs": kw,
+        "action_map": action_map,
+        "sb3_env_wrapper": "nocgym.rl.wrappers.UnitActions" if wrapped else None,
+        "policy_kwargs": hp.policy_kwargs(),
         "hyperparams": hp.as_dict(),
         "budget": {
             "timesteps": hp.timesteps,
-            "minutes": hp.minutes,
-            "timesteps_done": int(model.num_timesteps),
-            "wall_seconds": round(wall, 1),
-            "stopped_by": budget.stopped_by,
+            "timesteps_done": state["timesteps_done"],
+            "max_minutes": hp.max_minutes,
+            "wall_seconds": state["wall_seconds"],
+            "stopped_by": state["stopped_by"],
+            "complete": state["timesteps_done"] >= hp.timesteps,
+            "sittings": sittings,
+            "cores": sittings[-1]["cores"],
+            "workers": sittings[-1]["workers"],
+            "loadavg": sittings[-1]["loadavg_end"],
             "cpu": platform.processor() or platform.machine(),
         },
         "final_eval": {
-            "return_mean": curve["return_mean"][-1] if curve["return_mean"] else None,
-            "success_rate": curve["success_rate"][-1] if curve["success_rate"] else None,
+            "timesteps": ev["timesteps"][-1] if ev["timesteps"] else None,
+            "return_mean": curve["return_mean"][-1] if returns else None,
+            "success_rate": curve["success_rate"][-1] if successes else None,
+            "episodes": hp.eval_episodes,
         },
         "versions": {
             "stable_baselines3": sb3.__version__,
             "torch": torch.__version__,
+            "gymnasium": gym.__version__,
             "nocgym": nocgym.__version__,
         },
     }
-    save_artifact(model, policies / algo / f"{name}.zip", meta, venv)
-    venv.close()
-    eval_env.close()
-    return meta
+    save_artifact(model, paths["policy"], meta, venv)
+    return {**meta, "skipped": False}
+
+
+def publish(run: Run, out: str | Path = OUT, to: str | Path = LEADERBOARDS) -> list[Path]:
+    """Copies a finished run's policy files and curve into ``to``'s policies and training.
+
+    Raises ``ValueError`` when the run has not spent its budget.
+    """
+    out, to = Path(out), Path(to)
+    if status(run, out) != "done":
+        raise ValueError(f"{run.label()} has not spent its budget in {out}; train it first")
+    paths = run.paths(out)
+    name = env_name(run.env_id)
+    policy = paths["policy"]
+    copies = [
+        (policy.with_suffix(".json"), to / "policies" / run.rel / f"{name}.json"),
+        (vecnormalize_of(policy), to / "policies" / run.rel / f"{name}.vecnormalize.pkl"),
+        (paths["curve"], to / "training" / run.rel / f"{name}.json"),
+        (policy, to / "policies" / run.rel / f"{name}.zip"),  # last: see save_artifact
+    ]
+    written = []
+    for src, dst in copies:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        tmp = dst.with_name(f".{dst.name}.tmp")
+        shutil.copyfile(src, tmp)
+        os.replace(tmp, dst)
+        written.append(dst)
+    return written
