@@ -7,6 +7,9 @@
 
     gym.register_envs(nocgym)
     env = gym.make("nocgym/Joint-v0", profile="starleth")
+
+The import is light: an env's module (MuJoCo's model builders, pinocchio, OpenCV) is
+imported by ``gym.make`` when it first builds that env.
 """
 
 import os

@@ -1,33 +1,43 @@
 """The nocgym environments, one module per robot family, and their registration.
 
-Each module lists its ids in ``REGISTRATIONS``: id -> ``Registration``.
+``ENVS`` (id -> ``Registration``, in ``nocgym.envs.registration``) lists every id without
+importing the env modules: ``gym.make`` imports an env's module when it builds the env.
 """
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
 import gymnasium as gym
 
-from nocgym.envs import ballbot, fiducial, hexrotor, hexrotor_fiducial, joint, quadruped
-from nocgym.envs.joint import JointEnv
-from nocgym.envs.registration import Registration
+from nocgym.envs.registration import ENVS, Registration
 
-ENVS: dict[str, Registration] = {
-    **joint.REGISTRATIONS,
-    **ballbot.REGISTRATIONS,
-    **hexrotor.REGISTRATIONS,
-    **quadruped.REGISTRATIONS,
-    **fiducial.REGISTRATIONS,
-    **hexrotor_fiducial.REGISTRATIONS,
-}
+# Imported on first use (``nocgym.envs.JointEnv``), not with ``nocgym``.
+_LAZY = {"JointEnv": "nocgym.envs.joint"}
 
 
 def register_all() -> None:
-    """Registers every env id under the ``nocgym/`` namespace (idempotent)."""
+    """Registers every env id under the ``nocgym/`` namespace (idempotent).
+
+    Each id gets its ``max_episode_steps``, so ``gym.make`` wraps it in a ``TimeLimit``
+    and ``env.spec.max_episode_steps`` is set; the env also truncates itself at its
+    ``duration`` and reports the episode on that step.
+    """
     for env_id, reg in ENVS.items():
         if env_id not in gym.registry:
-            # Every env truncates itself at its own duration and reports the episode on
-            # that step; a TimeLimit would cut a longer custom duration short without it.
-            gym.register(env_id, entry_point=reg.entry_point, kwargs=dict(reg.kwargs))
+            gym.register(
+                env_id,
+                entry_point=reg.entry_point,
+                max_episode_steps=reg.max_episode_steps,
+                kwargs=dict(reg.kwargs),
+            )
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["ENVS", "JointEnv", "Registration", "register_all"]
