@@ -151,39 +151,61 @@ def _overrides(pairs: Sequence[str]) -> dict:
 
 
 def train(args: argparse.Namespace) -> int:
-    """Trains an SB3 baseline per env id within the budget of its hyperparameter file.
+    """Trains SB3 baselines: every ALGO x ENV x --profiles x --seeds, each to its budget.
 
-    Writes POLICIES/ALGO/ENV.zip with its .json sidecar and CURVES/ALGO/ENV.json.
+    ALGO is ppo, sac or ppo,sac; ENV an env id or a tag. Budgets are env steps (the
+    hyperparameter file's timesteps, or --timesteps); --max-minutes caps one sitting.
+    Runs checkpoint as they go: the same command again continues interrupted runs and
+    skips finished ones, and a larger --timesteps continues finished ones. Files go to
+    OUT/policies/ALGO/PROFILE/seedS/ENV.zip (with ENV.json and ENV.vecnormalize.pkl) and
+    OUT/training/ALGO/PROFILE/seedS/ENV.json; --publish copies them into the same layout
+    under leaderboards/ once every run is finished (at least 3 seeds).
     """
     from nocgym.bench.suite import expand_env_ids
-    from nocgym.rl.train import train as train_one
+    from nocgym.rl.sweep import run_sweep, sweep_runs
 
     try:
         ids = expand_env_ids(args.env_ids)
         overrides = _overrides(args.set)
+        if args.max_minutes is not None:
+            overrides["max_minutes"] = args.max_minutes
+        if args.timesteps is not None:
+            overrides["timesteps"] = args.timesteps
+        runs = sweep_runs(args.algo.split(","), ids, args.profiles, args.seeds, overrides)
     except ValueError as e:
         print(f"nocgym train: {e}", file=sys.stderr)
         return 2
-    if args.minutes is not None:
-        overrides["minutes"] = args.minutes
-    if args.timesteps is not None:
-        overrides["timesteps"] = args.timesteps
-    for env_id in ids:
-        try:
-            meta = train_one(
-                args.algo, env_id, seed=args.seed, overrides=overrides,
-                policies=Path(args.policies), curves=Path(args.curves),
-                tensorboard=Path(args.tensorboard), progress=not args.quiet,
-            )
-        except ValueError as e:
-            print(f"nocgym train: {e}", file=sys.stderr)
-            return 2
+
+    def report(meta: dict) -> None:
         b, ev = meta["budget"], meta["final_eval"]
+        what = "already finished" if meta.get("skipped") else f"stopped by {b['stopped_by']}"
         print(
-            f"{args.algo} {env_id}: {b['timesteps_done']} steps in {b['wall_seconds']} s "
-            f"(stopped by {b['stopped_by']}); last evaluation: return {ev['return_mean']}, "
-            f"success rate {ev['success_rate']}"
+            f"{meta['algo']} {meta['env_id']} {meta['profile']} seed {meta['seed']}: "
+            f"{b['timesteps_done']} steps in {b['wall_seconds']} s ({what}); last "
+            f"evaluation: return {ev['return_mean']}, success rate {ev['success_rate']}"
         )
+
+    try:
+        summary = run_sweep(
+            runs, args.out, backend=args.backend, workers=args.workers, address=args.address,
+            publish_to=args.leaderboards if args.publish else None, progress=not args.quiet,
+            on_result=report,
+        )
+    except ValueError as e:
+        print(f"nocgym train: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"nocgym train: interrupted; the checkpoints are in {Path(args.out) / 'runs'}, "
+            f"give the same command to continue",
+            file=sys.stderr,
+        )
+        return 130
+    print(
+        f"{summary.total} runs: {summary.skipped} already finished, {summary.trained} trained "
+        f"now; files in {args.out}" + (f", published to {args.leaderboards}" if args.publish
+                                       else "")
+    )
     return 0
 
 
@@ -256,18 +278,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="train a PPO or SAC baseline with Stable-Baselines3",
         description=train.__doc__,
     )
-    p.add_argument("algo", choices=["ppo", "sac"])
+    p.add_argument("algo", help="ppo, sac or ppo,sac")
     p.add_argument("env_ids", nargs="+", help="env ids, or a tag such as 'leaderboard'")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--minutes", type=float, help="wall-clock budget per env (default: file)")
-    p.add_argument("--timesteps", type=int, help="env-step budget per env (default: file)")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
+    p.add_argument(
+        "--profiles", nargs="+", default=["nominal"], help="training profiles (ideal nominal)"
+    )
+    p.add_argument("--timesteps", type=int, help="env-step budget per run (default: file)")
+    p.add_argument("--max-minutes", type=float, help="wall-clock cap of one sitting per run")
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE",
         help="override a hyperparameter of nocgym/rl/hyperparams/ALGO.toml",
     )
-    p.add_argument("--policies", default="leaderboards/policies", help="folder for policy files")
-    p.add_argument("--curves", default="leaderboards/training", help="folder for training curves")
-    p.add_argument("--tensorboard", default="out/tensorboard", help="folder for TensorBoard logs")
+    p.add_argument("--out", default="out/train", help="folder for runs, policies and curves")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument(
+        "--workers", type=int,
+        help="local: env worker processes per run; ray: CPUs of a local cluster (default: cores)",
+    )
+    p.add_argument("--address", help="Ray cluster address (default: start a local one)")
+    p.add_argument(
+        "--publish", action="store_true",
+        help="copy the finished runs into LEADERBOARDS/policies and LEADERBOARDS/training",
+    )
+    p.add_argument("--leaderboards", default="leaderboards", help="folder --publish writes to")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=train)
     args = parser.parse_args(argv)
