@@ -27,7 +27,7 @@ def target(env_id: str) -> float:
 
 def realtime_factor(env_id: str, sim_seconds: float) -> float:
     env = gym.make(env_id, profile="nominal")
-    action = np.clip(np.zeros(env.action_space.shape), env.action_space.low, env.action_space.high)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)  # the nominal operating point
     env.reset(seed=0)
     steps = max(1, round(sim_seconds / env.unwrapped.dt))
     start = time.perf_counter()

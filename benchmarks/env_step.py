@@ -58,7 +58,8 @@ def bare_loop(decimation: int):
 
 def env_loop(env):
     env.reset(seed=0)
-    action = np.array([1.0])
+    # 1 N as in the bare loop, in the env's default (normalized) action units.
+    action = env.unwrapped.action_scaling.to_env(np.array([1.0])).astype(np.float32)
 
     def step():
         _, _, terminated, truncated, _ = env.step(action)

@@ -36,7 +36,7 @@ def realtime_factor(env_id: str, kwargs: dict, sim_seconds: float, policy: str) 
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
     controller = StandingController(env) if policy == "reference" else None
-    hold = np.array(u.facts.standing_pose)
+    hold = u.action_scaling.to_env(np.array(u.facts.standing_pose))
     steps = max(1, round(sim_seconds / u.dt))
     start = time.perf_counter()
     for _ in range(steps):

@@ -35,7 +35,14 @@ def episode(env: gym.Env, policy, seed: int) -> dict:
 
 def collapse_time(env_id: str) -> dict:
     """Seconds until the robot falls with zero torque commands (torque mode)."""
-    env = gym.make(env_id, profile="nominal", action_mode="torque", pushes=False, plank=False)
+    env = gym.make(
+        env_id,
+        profile="nominal",
+        action_mode="torque",
+        action_units="physical",
+        pushes=False,
+        plank=False,
+    )
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape)
     while True:

@@ -63,7 +63,7 @@ def test_registrations_follow_the_documented_durations():
 
 
 def test_timing_and_action_space():
-    env = BallbotEnv()
+    env = BallbotEnv(action_units="physical")
     assert env.physics_dt == pytest.approx(1e-3)
     assert env.dt == pytest.approx(5e-3)
     assert env.decimation == 5
@@ -73,16 +73,18 @@ def test_timing_and_action_space():
 
 def test_bad_arguments_raise():
     with pytest.raises(ValueError, match="unknown task"):
-        BallbotEnv(task="dance")
+        BallbotEnv(action_units="physical", task="dance")
     with pytest.raises(ValueError, match="action_mode"):
-        BallbotEnv(action_mode="position")
+        BallbotEnv(action_units="physical", action_mode="position")
     with pytest.raises(ValueError, match="duration"):
-        BallbotEnv(duration=-1.0)
+        BallbotEnv(action_units="physical", duration=-1.0)
     with pytest.raises(ValueError, match="unknown profile"):
-        BallbotEnv(profile="lunar")
+        BallbotEnv(action_units="physical", profile="lunar")
     with pytest.raises(ValueError, match=r"unknown sensor.*gyroscope"):
-        BallbotEnv(profile={"sensors": {"gyroscope": {"noise_density": 1e-3}}})
-    env = BallbotEnv()
+        BallbotEnv(
+            profile={"sensors": {"gyroscope": {"noise_density": 1e-3}}}, action_units="physical"
+        )
+    env = BallbotEnv(action_units="physical")
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"expects shape \(3,\)"):
         env.step(np.zeros(2))
@@ -98,7 +100,7 @@ def test_wheel_geometry_matches_the_documented_layout():
     np.testing.assert_allclose(np.sum(axes * normals, axis=1), 0.0, atol=1e-12)
     np.testing.assert_allclose(torque_map, BALL_RADIUS / WHEEL_RADIUS * axes.T)
     # The actuators apply exactly this map on the body-on-ball joint.
-    m = BallbotEnv().model
+    m = BallbotEnv(action_units="physical").model
     np.testing.assert_allclose(m.actuator_gear[:, :3], torque_map.T)
 
 
@@ -131,7 +133,7 @@ def test_equal_wheel_torques_spin_the_body_counter_clockwise():
 
 
 def test_ball_torque_rolls_the_ball_without_slip_and_wheel_speeds_follow():
-    env = BallbotEnv(profile="ideal", initial_tilt=0.0)
+    env = BallbotEnv(action_units="physical", profile="ideal", initial_tilt=0.0)
     env.reset(seed=0)
     _, _, torque_map = wheel_geometry()
     tau = -np.linalg.solve(torque_map, [0.0, 2.0, 0.0])  # ball torque about +y
@@ -152,7 +154,7 @@ def test_ball_torque_rolls_the_ball_without_slip_and_wheel_speeds_follow():
 
 
 def test_without_torque_the_ballbot_falls_within_seconds():
-    env = BallbotEnv(profile="nominal")
+    env = BallbotEnv(action_units="physical", profile="nominal")
     info, _ = run(env, None, seed=3)
     assert info["time"] < 3.0
     assert info["tilt"] > FALL_TILT
@@ -160,7 +162,7 @@ def test_without_torque_the_ballbot_falls_within_seconds():
 
 
 def test_lqr_model_has_the_pendulum_modes_and_a_stable_closed_loop():
-    env = BallbotEnv()
+    env = BallbotEnv(action_units="physical")
     a, b = linearize_upright(env.nominal_model())
     assert a.shape == (15, 15) and b.shape == (15, 3)
     magnitudes = np.abs(np.linalg.eigvals(a))
@@ -169,7 +171,7 @@ def test_lqr_model_has_the_pendulum_modes_and_a_stable_closed_loop():
 
 
 def test_reference_controller_balances_30_s_under_pushes():
-    env = BallbotEnv(task="balance", duration=30.0)
+    env = BallbotEnv(action_units="physical", task="balance", duration=30.0)
     info, _ = run(env, BallbotLQR(env), seed=11)
     assert len(env.pushes) >= 5
     assert all(20.0 <= np.linalg.norm(w[:3]) <= 60.0 for *_, w in env.pushes)
@@ -180,14 +182,14 @@ def test_reference_controller_balances_30_s_under_pushes():
 
 def test_reference_controller_balance_success_rate():
     """>= 90 % success; over 20 seeds (0-19) it is 100 % (see the report command)."""
-    env = BallbotEnv(task="balance")
+    env = BallbotEnv(action_units="physical", task="balance")
     policy = BallbotLQR(env)
     wins = [run(env, policy, seed)[0]["is_success"] for seed in range(10)]
     assert np.mean(wins) >= 0.9
 
 
 def test_reference_controller_reaches_goto_goals():
-    env = BallbotEnv(task="goto")
+    env = BallbotEnv(action_units="physical", task="goto")
     policy = BallbotLQR(env)
     for seed in range(3):
         info, obs = run(env, policy, seed)
@@ -199,7 +201,7 @@ def test_reference_controller_reaches_goto_goals():
 
 
 def test_reference_controller_follows_the_joystick():
-    env = BallbotEnv(task="joystick")
+    env = BallbotEnv(action_units="physical", task="joystick")
     info, _ = run(env, BallbotLQR(env), seed=1)
     assert info["is_success"] and info["falls"] == 0
     assert info["tracking_rmse"] <= 0.4
@@ -207,7 +209,7 @@ def test_reference_controller_follows_the_joystick():
 
 # -- estimator and observation -------------------------------------------------------------
 def test_onboard_estimates_track_the_truth_while_driving():
-    env = BallbotEnv(task="goto", profile="nominal")
+    env = BallbotEnv(action_units="physical", task="goto", profile="nominal")
     policy = BallbotLQR(env)
     obs, _ = env.reset(seed=2)
     blocks = env.obs_layout.decode(obs)
@@ -224,7 +226,7 @@ def test_onboard_estimates_track_the_truth_while_driving():
 
 
 def test_encoder_speeds_are_quantized_and_the_imu_is_noisy():
-    env = BallbotEnv(profile="nominal")
+    env = BallbotEnv(action_units="physical", profile="nominal")
     policy = BallbotLQR(env)
     obs, _ = env.reset(seed=0)
     gyro_errors = []
@@ -236,25 +238,27 @@ def test_encoder_speeds_are_quantized_and_the_imu_is_noisy():
         np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
         gyro_errors.append(blocks["gyro"] - env.data.sensordata[:3])
     assert 0 < np.std(gyro_errors) < 0.02
-    ideal = BallbotEnv(profile="ideal")
+    ideal = BallbotEnv(action_units="physical", profile="ideal")
     obs, _ = ideal.reset(seed=0)
     obs, *_ = ideal.step(np.ones(3))
-    np.testing.assert_array_equal(ideal.obs_layout.decode(obs)["gyro"], ideal.data.sensordata[:3])
+    np.testing.assert_array_equal(
+        ideal.obs_layout.decode(obs)["gyro"], ideal.data.sensordata[:3].astype(np.float32)
+    )
 
 
 def test_layout_names_units_and_goal_blocks():
-    env = BallbotEnv(task="goto")
+    env = BallbotEnv(action_units="physical", task="goto")
     layout = env.obs_layout
     assert layout.size == env.observation_space.shape[0] == 22
     assert all(block.unit and block.frame for block in layout)
     obs, _ = env.reset(seed=5, options={"goal": (0.7, -0.2, 1.0)})
     blocks = layout.decode(obs)
-    np.testing.assert_array_equal(blocks["goal"], [0.7, -0.2, 1.0])
+    np.testing.assert_array_equal(blocks["goal"], np.float32([0.7, -0.2, 1.0]))
     np.testing.assert_array_equal(blocks["goal_velocity"], 0.0)
 
 
 def test_joystick_goal_ramps_and_steps_within_reach():
-    env = BallbotEnv(task="joystick")
+    env = BallbotEnv(action_units="physical", task="joystick")
     _, obs = run(env, BallbotLQR(env), seed=4)
     goal = env.obs_layout.decode(obs)["goal"]
     rate = env.obs_layout.decode(obs)["goal_velocity"]
@@ -266,12 +270,15 @@ def test_joystick_goal_ramps_and_steps_within_reach():
     steady = np.all(rate[1:] == rate[:-1], axis=1)
     ramp = steady & (jumps < 0.05) & (np.hypot(rate[1:, 0], rate[1:, 1]) > 0.1)
     assert ramp.sum() > 100
-    np.testing.assert_allclose(jumps[ramp], np.hypot(*rate[1:][ramp, :2].T) * env.dt, rtol=1e-6)
+    # float32 goals: differences of positions near 1 m carry about 1e-7 m of rounding.
+    np.testing.assert_allclose(
+        jumps[ramp], np.hypot(*rate[1:][ramp, :2].T) * env.dt, rtol=1e-6, atol=3e-7
+    )
 
 
 # -- rewards, metrics, verdicts ------------------------------------------------------------
 def test_reward_is_the_sum_of_its_terms():
-    env = BallbotEnv(task="goto")
+    env = BallbotEnv(action_units="physical", task="goto")
     policy = BallbotLQR(env)
     obs, _ = env.reset(seed=3)
     for _ in range(100):
@@ -284,7 +291,7 @@ def test_reward_is_the_sum_of_its_terms():
 
 
 def test_final_step_reports_the_episode():
-    env = BallbotEnv(task="balance", duration=2.0)
+    env = BallbotEnv(action_units="physical", task="balance", duration=2.0)
     info, _ = run(env, BallbotLQR(env), seed=0)
     for key in (
         "is_success",
@@ -301,27 +308,27 @@ def test_final_step_reports_the_episode():
     assert info["is_success"] and info["failure"] == "" and info["falls"] == 0
     assert info["energy"] > 0 and info["episode_time"] == pytest.approx(2.0)
     # A GoTo the robot never gets to is a timeout.
-    goto = BallbotEnv(task="goto", duration=1.0)
+    goto = BallbotEnv(action_units="physical", task="goto", duration=1.0)
     info, _ = run(goto, BallbotLQR(goto), seed=0, options={"goal": (1.5, 0.0, 0.0)})
     assert not info["is_success"] and info["failure"] == "timeout"
     # A balance goal the robot cannot get to in time: far from the goal.
-    far = BallbotEnv(task="balance", duration=1.0, pushes=False)
+    far = BallbotEnv(action_units="physical", task="balance", duration=1.0, pushes=False)
     info, _ = run(far, BallbotLQR(far), seed=0, options={"goal": (1.0, 0.0, 0.0)})
     assert not info["is_success"] and info["failure"] == "far_from_goal"
     assert info["falls"] == 0 and info["final_position_error"] > 0.2
 
 
 def test_pushes_leave_the_end_of_the_episode_quiet_and_can_be_removed():
-    env = BallbotEnv(task="balance")
+    env = BallbotEnv(action_units="physical", task="balance")
     env.reset(seed=0)
     assert env.pushes and max(start for start, *_ in env.pushes) < env.duration - 5.0
-    env = BallbotEnv(task="balance", pushes=False)
+    env = BallbotEnv(action_units="physical", task="balance", pushes=False)
     env.reset(seed=0)
     assert env.pushes == []
 
 
 def test_nominal_model_is_the_spec_sheet():
-    env = BallbotEnv(profile="harsh")
+    env = BallbotEnv(action_units="physical", profile="harsh")
     spec = env.nominal_model()
     env.reset(seed=1)
     assert env.randomized["mass"] != 1.0
@@ -338,7 +345,9 @@ def test_nominal_model_is_the_spec_sheet():
 
 
 def test_rgb_array_rendering_shows_the_goal_and_pushes():
-    env = BallbotEnv(task="goto", render_mode="rgb_array", width=160, height=120)
+    env = BallbotEnv(
+        task="goto", render_mode="rgb_array", width=160, height=120, action_units="physical"
+    )
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 0
@@ -346,7 +355,9 @@ def test_rgb_array_rendering_shows_the_goal_and_pushes():
     env.model.geom_rgba[goal_geoms, 3] = 0.0
     assert not np.array_equal(env.render(), frame)  # the goal marker is in view
     env.close()
-    pushed = BallbotEnv(task="balance", render_mode="rgb_array", width=160, height=120)
+    pushed = BallbotEnv(
+        task="balance", render_mode="rgb_array", width=160, height=120, action_units="physical"
+    )
     pushed.reset(seed=0)
     start = pushed.pushes[0][0]
     while pushed.time < start - 1e-9:

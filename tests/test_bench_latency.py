@@ -8,7 +8,7 @@ import nocgym  # noqa: F401  (registers the envs)
 
 
 def joint(profile="ideal"):
-    env = gym.make("nocgym/Joint-v0", profile=profile).unwrapped
+    env = gym.make("nocgym/Joint-v0", profile=profile, action_units="physical").unwrapped
     env.reset(seed=0)
     return env
 

@@ -16,7 +16,7 @@ def build(env_id, **spec):
 def test_zero_is_clipped_into_the_bounds_and_random_repeats_per_seed():
     _, zero = build("nocgym/Hexrotor-Hover-v0", kind="zero")
     assert isinstance(zero, Policy) and zero.identity == {"name": "p", "kind": "zero"}
-    assert np.array_equal(zero.act(None), np.zeros(6))  # 0 rad/s is the lower bound
+    assert np.array_equal(zero.act(None), np.zeros(6))  # normalized: the hover speed
     _, rnd = build("nocgym/Joint-v0", kind="random")
     rnd.reset(3)
     a = [rnd.act(None) for _ in range(5)]
@@ -30,7 +30,8 @@ def test_reference_builds_the_registered_controller():
     assert ref.identity["class"] == "nocgym.controllers.pd:JointPD"
     obs, _ = env.reset(seed=0)
     target = obs[env.unwrapped.obs_layout["target"].start]
-    assert ref.act(obs)[0] == pytest.approx(400.0 * target)  # at rest at x = 0
+    force = env.unwrapped.action_scaling.to_physical(ref.act(obs))[0]
+    assert force == pytest.approx(400.0 * target)  # at rest at x = 0
 
 
 def test_an_estimator_sits_in_front_of_the_controller():

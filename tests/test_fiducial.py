@@ -186,7 +186,9 @@ def test_more_tags_than_slots_keeps_the_largest():
 
 
 def test_reward_is_the_negative_error_of_the_estimate():
-    env = gym.make("nocgym/Fiducial-Localization-v0", profile="ideal").unwrapped
+    env = gym.make(
+        "nocgym/Fiducial-Localization-v0", profile="ideal", action_units="physical"
+    ).unwrapped
     _, info = env.reset(seed=0)
     t = info["true_state"]
     truth = np.concatenate([t["position"], t["quat"], t["velocity"], [1.0]])

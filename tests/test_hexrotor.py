@@ -59,14 +59,14 @@ def test_the_four_ids_are_registered_with_their_documented_durations():
         assert nocgym.ENVS[env_id].max_episode_steps * u.dt == pytest.approx(u.episode_seconds)
         assert nocgym.ENVS[env_id].reference == "nocgym.controllers.hexrotor:HexrotorCascade"
         assert u.action_space.shape == (6,)
-        np.testing.assert_array_equal(u.action_space.low, 0.0)
-        np.testing.assert_array_equal(u.action_space.high, 838.0)
+        np.testing.assert_array_equal(u.action_scaling.low, 0.0)
+        np.testing.assert_array_equal(u.action_scaling.high, 838.0)
         assert (u.dt, u.physics_dt) == (pytest.approx(0.01), pytest.approx(0.001))
 
 
 # -- physics ---------------------------------------------------------------------------------
 def test_hover_speed_holds_the_vehicle_in_place():
-    env = HexrotorHoverEnv(profile="ideal")
+    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
     _, info = env.reset(seed=0)
     start = info["true_state"]["position"]
     for _ in range(200):
@@ -97,7 +97,7 @@ def _moment(delta_thrust):
     ],
 )
 def test_unequal_rotor_speeds_turn_the_vehicle_as_the_geometry_says(name, signs, axis, sign):
-    env = HexrotorHoverEnv(profile="ideal")
+    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
     env.reset(seed=0, options={"start_yaw": 0.0})
     speeds = HOVER + 15.0 * np.array(signs)
     t = 0.05
@@ -111,7 +111,7 @@ def test_unequal_rotor_speeds_turn_the_vehicle_as_the_geometry_says(name, signs,
 
 
 def test_the_allocation_is_the_wrench_mujoco_applies():
-    env = HexrotorHoverEnv(profile="ideal")
+    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
     env.reset(seed=0, options={"start_yaw": 0.0})
     model = env.nominal_model()
     speeds = HOVER + np.array([30.0, -10.0, 5.0, 20.0, -25.0, 0.0])
@@ -128,7 +128,7 @@ def test_the_allocation_is_the_wrench_mujoco_applies():
 
 
 def test_nominal_model_matches_the_simulated_vehicle_not_its_randomization():
-    env = HexrotorHoverEnv(profile="harsh")
+    env = HexrotorHoverEnv(action_units="physical", profile="harsh")
     spec = env.nominal_model()
     body = env.model.body("firefly").id
     assert env.model.body_subtreemass[body] == pytest.approx(spec.mass)
@@ -138,12 +138,12 @@ def test_nominal_model_matches_the_simulated_vehicle_not_its_randomization():
         masses.add(round(float(env.model.body_subtreemass[body]), 9))
         assert env.nominal_model() == spec
     assert len(masses) == 3 and spec.mass == MASS
-    nominal = HexrotorHoverEnv().nominal_model()
+    nominal = HexrotorHoverEnv(action_units="physical").nominal_model()
     assert (nominal.tau_rise, nominal.tau_fall) == (0.025, 0.025)
     assert nominal.mocap_latency == pytest.approx(0.015)
     assert (nominal.mocap_rate, nominal.gyro_rate, nominal.control_dt) == (100.0, 200.0, 0.01)
     # Composite inertia about the CoM, from MuJoCo's mass matrix at the body origin.
-    env = HexrotorHoverEnv(profile="ideal")
+    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
     env.reset(seed=0, options={"start_yaw": 0.0})
     full = np.zeros((6, 6))
     mujoco.mj_fullM(env.model, env.data, full)
@@ -153,7 +153,7 @@ def test_nominal_model_matches_the_simulated_vehicle_not_its_randomization():
 
 
 def test_episodes_start_in_hover_with_the_rotors_spun_up():
-    env = HexrotorHoverEnv(profile="nominal")
+    env = HexrotorHoverEnv(action_units="physical", profile="nominal")
     obs, info = env.reset(seed=1, options={"start_position": [0.2, -0.1, 1.2]})
     state = info["true_state"]
     np.testing.assert_allclose(state["rotor_speed"], HOVER, rtol=2e-3)
@@ -168,7 +168,7 @@ def test_a_motion_capture_frame_is_delayed_and_lost_as_a_whole():
     frame = {"rate": 100.0, "delay": [0.01, 0.02], "dropout": 0.2}
     quat = {"rate": 100.0, "frame_with": "mocap_position"}
     profile = {"extends": "ideal", "sensors": {"mocap_position": frame, "mocap_quat": quat}}
-    env = HexrotorHoverEnv(profile=profile)
+    env = HexrotorHoverEnv(action_units="physical", profile=profile)
     layout = env.obs_layout
     lags = set()
     for seed in range(4):
@@ -178,8 +178,12 @@ def test_a_motion_capture_frame_is_delayed_and_lost_as_a_whole():
         episode_lags = set()
         for k in range(1, len(obs)):
             p, q = obs[k][layout["position"].slice], obs[k][layout["quat"].slice]
-            j = next(j for j in range(k, -1, -1) if np.array_equal(truth[j]["position"], p))
-            np.testing.assert_allclose(q, truth[j]["quat"], atol=1e-12)  # the same frame
+            j = next(
+                j
+                for j in range(k, -1, -1)
+                if np.array_equal(np.float32(truth[j]["position"]), p)
+            )
+            np.testing.assert_allclose(q, truth[j]["quat"], atol=1e-7)  # the same frame
             stale = np.array_equal(obs[k][:7], obs[k - 1][:7])
             if not stale:
                 episode_lags.add(k - j)
@@ -191,7 +195,7 @@ def test_a_motion_capture_frame_is_delayed_and_lost_as_a_whole():
 
 
 def test_observed_quaternion_is_normalised_and_noisy():
-    env = HexrotorHoverEnv(profile="nominal")
+    env = HexrotorHoverEnv(action_units="physical", profile="nominal")
     obs, infos = fly(env, lambda o: np.full(6, HOVER), steps=100)
     q = obs[:, env.obs_layout["quat"].slice]
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
@@ -203,10 +207,14 @@ def test_observed_quaternion_is_normalised_and_noisy():
 def test_mocap_sensors_must_share_their_frame_settings():
     with pytest.raises(ValueError, match="takes its delay and dropout from 'mocap_position'"):
         HexrotorHoverEnv(
+            action_units="physical",
             profile={"extends": "nominal", "sensors": {"mocap_quat": {"delay": 0.005}}}
         )
     with pytest.raises(ValueError, match="not its rate"):
-        HexrotorHoverEnv(profile={"extends": "nominal", "sensors": {"mocap_quat": {"rate": 50.0}}})
+        HexrotorHoverEnv(
+            action_units="physical",
+            profile={"extends": "nominal", "sensors": {"mocap_quat": {"rate": 50.0}}},
+        )
 
 
 def test_observation_layout_has_units_and_task_blocks():
@@ -243,7 +251,7 @@ def test_reward_is_the_sum_of_its_terms(env_id):
 
 
 def test_the_env_truncates_itself_at_its_duration_with_a_summary():
-    env = HexrotorWindowEnv(window="left")  # no TimeLimit wrapper
+    env = HexrotorWindowEnv(action_units="physical", window="left")  # no TimeLimit wrapper
     ctrl = HexrotorCascade(env)
     obs, _ = env.reset(seed=0)
     for _ in range(349):
@@ -256,7 +264,7 @@ def test_the_env_truncates_itself_at_its_duration_with_a_summary():
 
 
 def test_zero_thrust_falls_and_reports_the_crash():
-    env = gym.make("nocgym/Hexrotor-Hover-v0")
+    env = gym.make("nocgym/Hexrotor-Hover-v0", action_units="physical")
     _, infos = fly(env, lambda o: np.zeros(6))
     last = infos[-1]
     assert last["failure"] == "crash:floor" and last["contact"] == "floor"

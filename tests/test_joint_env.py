@@ -29,17 +29,17 @@ def test_register_envs_namespace():
 @pytest.mark.parametrize("profile", ["nominal", "harsh"])
 def test_same_seed_same_episode_other_seed_other_episode(profile):
     actions = [np.array([np.sin(0.01 * k)]) * 20 for k in range(400)]
-    env = JointEnv(profile=profile)
+    env = JointEnv(action_units="physical", profile=profile)
     a = rollout(env, actions, seed=7)
     b = rollout(env, actions, seed=7)
-    c = rollout(JointEnv(profile=profile), actions, seed=8)
+    c = rollout(JointEnv(action_units="physical", profile=profile), actions, seed=8)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
 
 
 def test_ideal_profile_is_bare_mujoco():
     """With everything off, the env is exactly mj_step with ctrl = action."""
-    env = JointEnv(profile="ideal")
+    env = JointEnv(action_units="physical", profile="ideal")
     env.reset(seed=0)
     m = mujoco.MjModel.from_xml_string(build_mjcf())
     d = mujoco.MjData(m)
@@ -50,11 +50,13 @@ def test_ideal_profile_is_bare_mujoco():
         d.ctrl[:] = a
         mujoco.mj_step(m, d, nstep=env.decimation)
         assert info["true_state"]["position"] == d.qpos[0]
-        assert obs[0] == d.qpos[0] and obs[1] == d.qvel[0] and obs[2] == d.actuator_force[0]
+        # The observation is the float32 of the sensors: nothing else in between.
+        truth = np.array([d.qpos[0], d.qvel[0], d.actuator_force[0]], dtype=np.float32)
+        np.testing.assert_array_equal(obs[:3], truth)
 
 
 def test_timing_is_exposed_and_checked():
-    env = JointEnv()
+    env = JointEnv(action_units="physical")
     assert env.dt == pytest.approx(1e-3)
     assert env.physics_dt == pytest.approx(1e-4)
     assert env.decimation == 10
@@ -62,7 +64,7 @@ def test_timing_is_exposed_and_checked():
 
 
 def test_reward_is_the_sum_of_its_terms():
-    env = JointEnv()
+    env = JointEnv(action_units="physical")
     env.reset(seed=3)
     for k in range(50):
         _, reward, _, _, info = env.step(np.array([30.0 * np.cos(0.1 * k)]))
@@ -73,18 +75,18 @@ def test_reward_is_the_sum_of_its_terms():
 
 
 def test_observation_layout_decodes_the_observation():
-    env = JointEnv(profile="ideal")
+    env = JointEnv(action_units="physical", profile="ideal")
     obs, _ = env.reset(seed=0)
     layout = env.obs_layout
     assert layout.size == env.observation_space.shape[0]
     assert all(block.unit for block in layout)
     blocks = layout.decode(obs)
-    assert blocks["target"][0] == env.targets[0]
+    assert blocks["target"][0] == np.float32(env.targets[0])
     assert blocks["position"][0] == 0.0
 
 
 def test_out_of_bounds_actions_are_clipped_and_flagged():
-    env = JointEnv(profile="ideal")
+    env = JointEnv(action_units="physical", profile="ideal")
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([1e4]))
     assert info["action_clipped"]
@@ -94,7 +96,7 @@ def test_out_of_bounds_actions_are_clipped_and_flagged():
 
 
 def test_actuator_saturation_is_counted():
-    env = JointEnv(profile="nominal")
+    env = JointEnv(action_units="physical", profile="nominal")
     env.reset(seed=0)
     saturated = sum(env.step(np.array([150.0]))[4]["saturated_steps"] for _ in range(20))
     assert saturated > 0  # the underdamped loop overshoots the 150 N limit
@@ -102,7 +104,7 @@ def test_actuator_saturation_is_counted():
 
 @pytest.mark.parametrize("bad", [np.array([np.nan]), np.array([np.inf]), [float("-inf")]])
 def test_non_finite_actions_raise(bad):
-    env = JointEnv()
+    env = JointEnv(action_units="physical")
     env.reset(seed=0)
     with pytest.raises(ValueError, match="NaN or inf at index 0"):
         env.step(bad)
@@ -110,7 +112,7 @@ def test_non_finite_actions_raise(bad):
 
 @pytest.mark.parametrize("bad", [np.zeros(2), np.zeros((1, 1)), 3.0])
 def test_wrong_action_shapes_raise(bad):
-    env = JointEnv()
+    env = JointEnv(action_units="physical")
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"shape .* expects shape \(1,\)"):
         env.step(bad)
@@ -118,7 +120,7 @@ def test_wrong_action_shapes_raise(bad):
 
 def test_unknown_profile_raises_with_the_choices():
     with pytest.raises(ValueError, match=r"unknown profile 'lunar'.*harsh.*ideal.*nominal"):
-        JointEnv(profile="lunar")
+        JointEnv(action_units="physical", profile="lunar")
 
 
 @pytest.mark.parametrize(
@@ -139,11 +141,11 @@ def test_unknown_profile_raises_with_the_choices():
 )
 def test_bad_profile_tables_name_the_problem(table, message):
     with pytest.raises(ValueError, match=message):
-        JointEnv(profile=table)
+        JointEnv(action_units="physical", profile=table)
 
 
 def test_bad_target_schedules_raise():
-    env = JointEnv()
+    env = JointEnv(action_units="physical")
     with pytest.raises(ValueError, match="targets"):
         env.reset(seed=0, options={"targets": [0.1, 3.0]})
     with pytest.raises(ValueError, match="targets"):
@@ -152,18 +154,21 @@ def test_bad_target_schedules_raise():
 
 def test_bad_constructor_arguments_raise():
     with pytest.raises(ValueError, match="action_mode"):
-        JointEnv(action_mode="velocity")
+        JointEnv(action_units="physical", action_mode="velocity")
     with pytest.raises(ValueError, match="render_mode"):
-        JointEnv(render_mode="human")
+        JointEnv(action_units="physical", render_mode="human")
     with pytest.raises(ValueError, match="step_size"):
-        JointEnv(step_size=2.0)
+        JointEnv(action_units="physical", step_size=2.0)
 
 
 def test_actuator_delay_in_the_env_shifts_the_force_by_whole_physics_steps():
     base = {"extends": "ideal", "actuator": {"type": "second_order", "wn": 800.0, "zeta": 0.45}}
     forces = []
     for delay in (0.0, 0.0013):
-        env = JointEnv(profile={**base, "actuator": {**base["actuator"], "delay": delay}})
+        env = JointEnv(
+            action_units="physical",
+            profile={**base, "actuator": {**base["actuator"], "delay": delay}},
+        )
         env.reset(seed=0)
         forces.append(
             np.concatenate(
@@ -175,7 +180,7 @@ def test_actuator_delay_in_the_env_shifts_the_force_by_whole_physics_steps():
 
 
 def test_setpoint_delay_is_drawn_per_episode_in_its_range():
-    env = JointEnv(profile={"setpoint_delay": [0.0, 0.0005]})
+    env = JointEnv(action_units="physical", profile={"setpoint_delay": [0.0, 0.0005]})
     seen = set()
     for seed in range(12):
         env.reset(seed=seed)
@@ -185,18 +190,18 @@ def test_setpoint_delay_is_drawn_per_episode_in_its_range():
 
 
 def test_position_mode_runs_the_embedded_pd():
-    env = JointEnv(profile="nominal", action_mode="position")
+    env = JointEnv(action_units="physical", profile="nominal", action_mode="position")
     env.reset(seed=0)
     for _ in range(600):
         _, _, _, _, info = env.step(np.array([0.05]))
     assert info["true_state"]["position"] == pytest.approx(0.05, abs=2e-4)
-    pd_ff = JointEnv(profile="ideal", action_mode="pd_ff")
+    pd_ff = JointEnv(action_units="physical", profile="ideal", action_mode="pd_ff")
     assert pd_ff.action_space.shape == (2,)
 
 
 def test_series_elastic_actuator_drives_the_joint():
     table = {"actuator": {"type": "series_elastic", "wn": 300.0, "zeta": 0.9, "stiffness": 2000.0}}
-    env = JointEnv(profile=table, action_mode="position")
+    env = JointEnv(action_units="physical", profile=table, action_mode="position")
     env.reset(seed=0)
     for _ in range(1000):
         _, _, _, _, info = env.step(np.array([0.03]))
@@ -216,7 +221,7 @@ def test_pushes_deliver_their_impulse():
             }
         ]
     }
-    env = JointEnv(profile=table)
+    env = JointEnv(action_units="physical", profile=table)
     env.reset(seed=4)
     ((start, end, body, wrench),) = env.pushes
     assert (start, end, body) == (0.1, pytest.approx(0.15), "slider")
@@ -227,18 +232,23 @@ def test_pushes_deliver_their_impulse():
 
 
 def test_wind_pushes_with_its_mean_force():
-    env = JointEnv(profile={"wind": [{"body": "slider", "mean": [2.1, 0.0, 0.0]}]})
+    env = JointEnv(
+        profile={"wind": [{"body": "slider", "mean": [2.1, 0.0, 0.0]}]}, action_units="physical"
+    )
     env.reset(seed=0)
     for _ in range(100):
         _, _, _, _, info = env.step(np.zeros(1))
     assert info["true_state"]["velocity"] == pytest.approx(2.1 / MASS * 0.1, rel=1e-9)
-    gusty = JointEnv(profile={"wind": [{"body": "slider", "gust_std": 3.0, "gust_time": 0.2}]})
+    gusty = JointEnv(
+        action_units="physical",
+        profile={"wind": [{"body": "slider", "gust_std": 3.0, "gust_time": 0.2}]},
+    )
     v = rollout(gusty, [np.zeros(1)] * 200, seed=1)[:, 1]
     assert np.abs(v).max() > 0
 
 
 def test_randomization_changes_the_simulated_robot_only():
-    env = JointEnv(profile="harsh")
+    env = JointEnv(action_units="physical", profile="harsh")
     nominal = env.nominal_model()
     masses = set()
     for seed in range(5):
@@ -250,13 +260,13 @@ def test_randomization_changes_the_simulated_robot_only():
         masses.add(round(scale, 9))
     assert len(masses) == 5
     assert env.nominal_model() == nominal and nominal.mass == MASS
-    ideal = JointEnv(profile="ideal")
+    ideal = JointEnv(action_units="physical", profile="ideal")
     ideal.reset(seed=0)
     assert ideal.model.body_mass[ideal.model.body("slider").id] == MASS
 
 
 def test_noise_and_quantization_reach_the_observation():
-    env = JointEnv(profile="harsh")
+    env = JointEnv(action_units="physical", profile="harsh")
     obs, _ = env.reset(seed=0)
     positions = []
     for _ in range(200):
@@ -264,7 +274,7 @@ def test_noise_and_quantization_reach_the_observation():
         positions.append(obs[0] - info["true_state"]["position"])
     positions = np.array(positions)
     assert 0 < np.std(positions) < 2e-5
-    nominal = JointEnv(profile="nominal")
+    nominal = JointEnv(action_units="physical", profile="nominal")
     obs, _ = nominal.reset(seed=0)
     for _ in range(30):
         obs, *_ = nominal.step(np.array([5.0]))
@@ -295,7 +305,7 @@ def test_pushes_stop_when_told():
 
 def test_torque_speed_line_reads_the_actuator_velocity():
     table = {"actuator": {"effort_limit": 100.0, "velocity_limit": 2.0}}
-    env = JointEnv(profile=table)
+    env = JointEnv(action_units="physical", profile=table)
     env.reset(seed=0)
     for _ in range(20):
         _, _, _, _, info = env.step(np.array([100.0]))
@@ -314,7 +324,7 @@ def test_episode_summary_scores_every_hold():
     assert info["is_success"] and info["failure"] == ""
     assert 0 < info["worst_settle_error"] < 0.005 and 0 < info["tracking_rmse"] < 0.05
     assert 0 < info["max_force"] <= 150.0 and info["energy"] > 0
-    unstable = JointEnv(profile="starleth")
+    unstable = JointEnv(action_units="physical", profile="starleth")
     from nocgym.controllers import JointPD
 
     pd_x3 = JointPD(unstable, scale=3.0)
@@ -327,7 +337,7 @@ def test_episode_summary_scores_every_hold():
 
 
 def test_actuator_work_and_peak_are_accounted_at_physics_rate():
-    env = JointEnv(profile="ideal")
+    env = JointEnv(action_units="physical", profile="ideal")
     env.reset(seed=0)
     force = 7.0
     for _ in range(100):

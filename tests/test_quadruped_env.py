@@ -42,7 +42,8 @@ def test_the_reference_policy_stands_10_s_under_pushes_and_the_plank(robot):
 
 @pytest.mark.parametrize("cls", ROBOTS)
 def test_without_torque_the_robot_collapses(cls):
-    env = cls(action_mode="torque", profile="nominal", plank=False, pushes=False)
+    env = cls(action_mode="torque", action_units="physical", profile="nominal", plank=False,
+              pushes=False)
     _, info = run(env, lambda obs: np.zeros(12), seconds=3.0)
     assert info["time"] < 3.0 and info["failure"] == "fell"
     assert info["outcome"]["fall_cause"] in ("trunk_contact", "collapsed")
@@ -50,7 +51,7 @@ def test_without_torque_the_robot_collapses(cls):
 
 
 def test_the_plank_lifts_the_foot_it_rises_under():
-    env = HyQEnv(profile="ideal", pushes=False)
+    env = HyQEnv(action_units="physical", profile="ideal", pushes=False)
     env.reset(seed=3)
     start, foot, _ = env._plank_event
     geom = env._foot_geoms[foot]
@@ -66,16 +67,17 @@ def test_the_plank_lifts_the_foot_it_rises_under():
 
 def test_the_encoders_are_quantized_and_their_velocities_differenced():
     quantum = 2 * math.pi / 80000  # HyQ's nominal encoders
-    env = HyQEnv(profile="nominal")
+    env = HyQEnv(action_units="physical", profile="nominal")
     layout = env.obs_layout
     policy = StandingController(env)
     obs, _ = run(env, policy.act, seconds=0.5)
     counts = obs[layout["joint_position"].slice] / quantum
-    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+    # float32 observations: counts near 2e4 carry up to 2e-3 counts of rounding.
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6 + 2e-7 * np.abs(counts).max())
     # One physics step of a count difference: velocities come in steps of quantum / dt.
     steps = obs[layout["joint_velocity"].slice] / (quantum / env.physics_dt)
-    np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)
-    ideal = HyQEnv(profile="ideal")
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-6 + 2e-7 * np.abs(steps).max())
+    ideal = HyQEnv(action_units="physical", profile="ideal")
     obs, _ = run(ideal, StandingController(ideal).act, seconds=0.5)
     counts = obs[layout["joint_position"].slice] / quantum
     assert np.abs(counts - np.round(counts)).max() > 0.05
@@ -84,7 +86,10 @@ def test_the_encoders_are_quantized_and_their_velocities_differenced():
 def test_a_longer_actuator_delay_shifts_the_torque_response():
     def first_change(delay):
         profile = {"extends": "nominal", "actuator": {"delay": delay}}
-        env = HyQEnv(profile=profile, action_mode="torque", pushes=False, plank=False)
+        env = HyQEnv(
+            action_units="physical",
+            profile=profile, action_mode="torque", pushes=False, plank=False,
+        )
         env.reset(seed=0)
         hold = env._gravity_torque.copy()
         step = hold.copy()
@@ -101,7 +106,7 @@ def test_a_longer_actuator_delay_shifts_the_torque_response():
 
 
 def test_the_series_elastic_spring_deflects_under_load():
-    env = ANYmalEnv(profile="nominal")
+    env = ANYmalEnv(action_units="physical", profile="nominal")
     act = env.profile.actuator("LF_KFE")
     assert act.type == "series_elastic" and act.stiffness == pytest.approx(180.9)
     params = act.to_kernel(env.physics_dt)
@@ -186,13 +191,13 @@ def test_raised_gains_go_unstable_with_the_hydraulics_before_they_do_without():
 
 def test_bad_arguments_are_refused_with_the_reason():
     with pytest.raises(ValueError, match="unknown task 'gallop'"):
-        HyQEnv(task="gallop")
+        HyQEnv(action_units="physical", task="gallop")
     with pytest.raises(ValueError, match="multiple of control_hz"):
-        ANYmalEnv(physics_hz=1000, control_hz=400)
+        ANYmalEnv(action_units="physical", physics_hz=1000, control_hz=400)
     with pytest.raises(ValueError, match="joint_kp"):
-        HyQEnv(joint_kp=-1.0)
+        HyQEnv(action_units="physical", joint_kp=-1.0)
     with pytest.raises(ValueError, match="joint_offset"):
-        HyQEnv().reset(seed=0, options={"joint_offset": 2.0})
+        HyQEnv(action_units="physical").reset(seed=0, options={"joint_offset": 2.0})
 
 
 def test_the_spec_sheet_names_the_urdf_the_robot_was_built_from():
@@ -208,7 +213,9 @@ def test_the_spec_sheet_names_the_urdf_the_robot_was_built_from():
 
 
 def test_a_push_off_at_the_commanded_times_is_scored_as_jumps():
-    env = gym.make("nocgym/HyQ-SquatJump-v0", action_mode="pd_ff").unwrapped
+    env = gym.make(
+        "nocgym/HyQ-SquatJump-v0", action_mode="pd_ff", action_units="physical"
+    ).unwrapped
     layout = env.obs_layout
     policy = StandingController(env)
 
@@ -216,7 +223,7 @@ def test_a_push_off_at_the_commanded_times_is_scored_as_jumps():
         action = policy.act(obs)
         if 0 < obs[layout["jump_command"].slice][1] <= 0.12:  # the last 0.12 s before take-off
             action[12:] *= 2.5  # the legs push 2.5 times the weight
-        return np.clip(action, env.action_space.low, env.action_space.high)
+        return np.clip(action, env.action_scaling.low, env.action_scaling.high)
 
     _, info = run(env, push_off)
     outcome = info["outcome"]

@@ -18,7 +18,7 @@ def test_a_mujoco_error_in_the_loop_raises_instead_of_ending_the_process(monkeyp
             '<mujoco model="firefly">', '<mujoco model="firefly"><size memory="6K"/>', 1
         ),
     )
-    env = hexrotor.HexrotorHoverEnv(profile="ideal")
+    env = hexrotor.HexrotorHoverEnv(action_units="physical", profile="ideal")
     env.reset(seed=0)
     with pytest.raises(RuntimeError, match="MuJoCo stopped inside the physics loop"):
         for _ in range(400):
@@ -32,7 +32,7 @@ def test_a_refused_action_changes_nothing():
     actions = [np.array([5.0 * np.sin(0.1 * k)]) for k in range(40)]
 
     def run(bad_at):
-        env = JointEnv(profile=profile)
+        env = JointEnv(action_units="physical", profile=profile)
         obs, _ = env.reset(seed=2)
         out = [obs]
         for k, a in enumerate(actions):
@@ -46,13 +46,13 @@ def test_a_refused_action_changes_nothing():
 
 
 def test_scalar_randomization_and_winds_on_one_body():
-    env = JointEnv(profile={"randomize": {"mass": 1.1}})
+    env = JointEnv(action_units="physical", profile={"randomize": {"mass": 1.1}})
     env.reset(seed=0)
     assert env.model.body_mass[env.model.body("slider").id] == pytest.approx(1.1 * MASS)
     two = {
         "wind": [{"body": "slider", "mean": [1.0, 0, 0]}, {"body": "slider", "mean": [2.0, 0, 0]}]
     }
-    env = JointEnv(profile=two)
+    env = JointEnv(action_units="physical", profile=two)
     env.reset(seed=0)
     for _ in range(100):
         _, _, _, _, info = env.step(np.zeros(1))
@@ -62,6 +62,6 @@ def test_scalar_randomization_and_winds_on_one_body():
 def test_render_fps_is_the_control_rate_and_buffers_are_checked():
     assert gym.make("nocgym/Joint-v0").unwrapped.metadata["render_fps"] == 1000
     assert gym.make("nocgym/Ballbot-Balance-v0").unwrapped.metadata["render_fps"] == 200
-    env = JointEnv()
+    env = JointEnv(action_units="physical")
     with pytest.raises(ValueError, match="float64"):
         env.observe_channels(np.zeros(4, dtype=np.float32), {"position": ["position"]})

@@ -171,4 +171,7 @@
     <touch name="rh_touch" site="rh_touch"/>
     <touch name="trunk_touch" site="trunk_touch"/>
   </sensor>
+  <keyframe>
+    <key name="home" qpos="0 0 0.521538418822 1 0 0 0 0 0.6 -1 0 -0.6 1 0 0.6 -1 0 -0.6 1"/>
+  </keyframe>
 </mujoco>

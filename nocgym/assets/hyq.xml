@@ -171,4 +171,7 @@
     <touch name="rh_touch" site="rh_touch"/>
     <touch name="trunk_touch" site="trunk_touch"/>
   </sensor>
+  <keyframe>
+    <key name="home" qpos="0 0 0.599259575037 1 0 0 0 -0.2 0.75 -1.5 -0.2 -0.75 1.5 -0.2 0.75 -1.5 -0.2 -0.75 1.5"/>
+  </keyframe>
 </mujoco>

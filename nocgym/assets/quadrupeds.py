@@ -54,6 +54,7 @@ class RobotSpec:
     trunk_offset: tuple[float, float, float]  # m, box centre in the base frame
     segment_radius: tuple[float, float, float]  # m, hip, thigh and shank capsules
     rgba: tuple[float, float, float, float]
+    standing_pose: tuple[float, ...]  # rad, 12 joints: the pose of the "home" keyframe
 
 
 def _joint_names(prefixes: tuple[str, ...], pattern: str) -> tuple[str, ...]:
@@ -72,6 +73,8 @@ ROBOTS = {
         trunk_offset=(0.0, 0.0, 0.0),
         segment_radius=(0.045, 0.04, 0.02),  # the URDF's lower leg cylinder: r 0.02 m
         rgba=(0.75, 0.75, 0.78, 1.0),
+        # robot-facts.md 3a: HAA -0.2, HFE +-0.75, KFE -+1.5 (front/hind).
+        standing_pose=(-0.2, 0.75, -1.5, -0.2, -0.75, 1.5, -0.2, 0.75, -1.5, -0.2, -0.75, 1.5),
     ),
     "anymal": RobotSpec(
         name="anymal",
@@ -84,6 +87,8 @@ ROBOTS = {
         trunk_offset=(0.0, 0.0, 0.0),
         segment_radius=(0.05, 0.045, 0.0175),  # the URDF's shank adapter: r 0.0175 m
         rgba=(0.85, 0.35, 0.2, 1.0),
+        # HFE +-0.6, KFE -+1.0 (front/hind), HAA 0: knees bent, feet under the hips.
+        standing_pose=(0.0, 0.6, -1.0, 0.0, -0.6, 1.0, 0.0, 0.6, -1.0, 0.0, -0.6, 1.0),
     ),
 }
 
@@ -418,7 +423,26 @@ def build_mjcf(robot: str) -> str:
     for leg in LEGS:
         root.sensor.add("touch", name=f"{leg.lower()}_touch", site=f"{leg.lower()}_touch")
     root.sensor.add("touch", name="trunk_touch", site="trunk_touch")
+    # Loaded in plain MuJoCo, the model starts at qpos0 with the base in the floor; the
+    # "home" keyframe stands it on its feet (mj_resetDataKeyframe).
+    height = standing_height(robot, spec.standing_pose)
+    root.keyframe.add(
+        "key", name="home", qpos=[0.0, 0.0, height, 1.0, 0.0, 0.0, 0.0, *spec.standing_pose]
+    )
     return root.to_xml_string(precision=12)
+
+
+def standing_height(robot: str, pose: tuple[float, ...]) -> float:
+    """Base height at which the lowest foot sphere of ``pose`` touches flat ground [m]."""
+    spec, model = _spec(robot), pinocchio_model(robot)
+    data = model.createData()
+    q = np.r_[np.zeros(3), 0.0, 0.0, 0.0, 1.0, pose]
+    pin.framesForwardKinematics(model, data, q)
+    lowest = min(
+        float(data.oMf[model.getFrameId(link)].act(foot_centre(robot, link))[2])
+        for link in spec.foot_links
+    )
+    return -lowest + foot_radius(robot)
 
 
 def mjcf_path(robot: str) -> Path:

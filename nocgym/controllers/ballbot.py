@@ -106,6 +106,7 @@ class BallbotLQR:
         self.spec = spec
         self.dt = spec.control_dt
         self.limit = spec.torque_limit
+        self._scaling = base.action_scaling
         self.max_speed, self.max_accel, self.max_jerk = max_speed, max_accel, max_jerk
         self.velocity_time = velocity_time
         self.max_yaw_rate, self.max_lag = max_yaw_rate, max_lag
@@ -218,4 +219,4 @@ class BallbotLQR:
             ]
         )
         u = self.accel_torque @ (ahx, ahy) - self.gain @ err
-        return np.clip(u, -self.limit, self.limit)
+        return self._scaling.to_env(np.clip(u, -self.limit, self.limit))

@@ -247,6 +247,7 @@ class HexrotorCascade:
             raise ValueError("HexrotorCascade commands rotor speeds: use action_mode='rotor_speed'")
         self.model = m = u.nominal_model()
         self.layout = layout = u.obs_layout
+        self._scaling = u.action_scaling
         self.kp, self.kd, self.ki = position_gains
         wn, z = attitude_frequency, attitude_damping
         self.k_r = np.array([wn * wn, wn * wn, yaw_frequency**2])
@@ -373,4 +374,4 @@ class HexrotorCascade:
         scale = float(np.clip(ratio.min(initial=1.0), 0.0, 1.0))
         f = np.clip(f0 + scale * fz, 0.0, self.f_max)
         self.estimator.command(f)
-        return np.sqrt(f / m.k_n)
+        return self._scaling.to_env(np.sqrt(f / m.k_n))

@@ -10,7 +10,8 @@ class JointPD:
     """``u = scale * (kp (target - x) + kd (0 - v))`` on the joint env's measurements.
 
     Reads the ``position``, ``velocity`` and ``target`` blocks through the env's
-    ``obs_layout`` and returns a force command for ``action_mode="torque"``. ``scale``
+    ``obs_layout`` and commands a force in ``action_mode="torque"`` (in the env's action
+    units: normalized or physical). ``scale``
     multiplies both gains, as in Paper VI's "PD gains x3" experiment.
     """
 
@@ -21,6 +22,7 @@ class JointPD:
         self._pos = layout["position"].start
         self._vel = layout["velocity"].start
         self._target = layout["target"].start
+        self._scaling = env.unwrapped.action_scaling
         self.kp, self.kd = kp * scale, kd * scale
         self._action = np.zeros(1)
 
@@ -29,4 +31,4 @@ class JointPD:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         self._action[0] = self.kp * (obs[self._target] - obs[self._pos]) - self.kd * obs[self._vel]
-        return self._action.copy()
+        return self._scaling.to_env(self._action)

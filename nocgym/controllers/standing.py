@@ -77,7 +77,8 @@ class StandingController:
         self.env_kp = spec.kp
         if self.mode == "position" and self.env_kp <= 0:
             raise ValueError("the position mode needs the env's joint_kp > 0")
-        self.low, self.high = u.action_space.low, u.action_space.high
+        self._scaling = u.action_scaling
+        self.low, self.high = self._scaling.low, self._scaling.high
         layout = u.obs_layout
         self._q = layout["joint_position"].slice
         self._dq = layout["joint_velocity"].slice
@@ -106,4 +107,4 @@ class StandingController:
         else:
             q, dq = obs[self._q], obs[self._dq]
             action = self.kp * (self.pose - q) - self.kd * dq + tau_g
-        return np.clip(action, self.low, self.high)
+        return self._scaling.to_env(np.clip(action, self.low, self.high))

@@ -10,6 +10,7 @@ import importlib
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.envs.registration import WrapperSpec
 
 from nocgym.envs.registration import ENVS, Registration
 
@@ -22,8 +23,11 @@ def register_all() -> None:
 
     Each id gets its ``max_episode_steps``, so ``gym.make`` wraps it in a ``TimeLimit``
     and ``env.spec.max_episode_steps`` is set; the env also truncates itself at its
-    ``duration`` and reports the episode on that step.
+    ``duration`` and reports the episode on that step. ``LimitAware`` around the
+    ``TimeLimit`` tells the env its limit, so that an episode the TimeLimit ends (a
+    ``max_episode_steps`` given to ``gym.make``) reports its outcome too.
     """
+    limit_aware = WrapperSpec("LimitAware", "nocgym.sim.env:LimitAware", {})
     for env_id, reg in ENVS.items():
         if env_id not in gym.registry:
             gym.register(
@@ -31,6 +35,7 @@ def register_all() -> None:
                 entry_point=reg.entry_point,
                 max_episode_steps=reg.max_episode_steps,
                 kwargs=dict(reg.kwargs),
+                additional_wrappers=(limit_aware,),
             )
 
 

@@ -388,6 +388,10 @@ class BallbotEnv(RobotEnv):
     scheduled in the last 5 s of an episode, and ``pushes=False`` removes them (GoTo).
 
     ## Action space
+    By default (``action_units="normalized"``) each element is in [-1, 1], linear on each
+    side of zero torque (``a = 0``) up to the bounds below (``a = -1``, ``a = +1``);
+    ``action_units="physical"`` takes the units and bounds below directly.
+
     | mode | shape | meaning | unit | bounds |
     |---|---|---|---|---|
     | ``torque`` | (3,) | wheel torque commands to the motor controllers | N m | +-5 |
@@ -468,6 +472,7 @@ class BallbotEnv(RobotEnv):
     | ``task`` | ``"balance"`` | ``balance``, ``goto`` or ``joystick`` |
     | ``profile`` | ``"nominal"`` | hardware preset name, table or ``HardwareProfile`` |
     | ``action_mode`` | ``"torque"`` | the only mode: wheel torques |
+    | ``action_units`` | ``"normalized"`` | or ``"physical"`` (see the action space) |
     | ``duration`` | per task | episode length [s] |
     | ``pushes`` | ``True`` | keep the profile's pushes (GoTo registers ``False``) |
     | ``goal_radius`` | 0.2 (GoTo 0.1) | success radius [m] |
@@ -498,6 +503,7 @@ class BallbotEnv(RobotEnv):
         task: str = "balance",
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "torque",
+        action_units: str = "normalized",
         duration: float | None = None,
         pushes: bool = True,
         goal_radius: float | None = None,
@@ -572,6 +578,7 @@ class BallbotEnv(RobotEnv):
             control_dt=1.0 / CONTROL_HZ,
             actuation=[Actuation(f"wheel{i + 1}", joint="tilt") for i in range(3)],
             action_mode=action_mode,
+            action_units=action_units,
             action_low=-limit,
             action_high=limit,
             profile=hardware,

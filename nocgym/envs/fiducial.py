@@ -17,7 +17,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 from dm_control import mjcf
@@ -40,6 +39,7 @@ from nocgym.envs.fiducial_tags import (
 )
 from nocgym.envs.registration import Registration
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
+from nocgym.sim.actions import ActionScaling
 
 PHYSICS_HZ = 1000  # physics and carrier; IMU samples and policy steps at 200 Hz
 CONTROL_HZ = 200
@@ -528,6 +528,9 @@ class FiducialLocalizationEnv(RobotEnv):
     | 10 | estimate valid: > 0.5 if the estimator has one | - | |
 
     Bounds: +-100 m, +-1, +-50 m/s, [0, 1]. NaN or inf is refused with a ``ValueError``.
+    By default (``action_units="normalized"``) each element is in [-1, 1] and maps
+    linearly onto its bounds (0 is their middle); ``action_units="physical"`` takes the
+    units above.
 
     ## Observation space
     | block | unit | frame | description |
@@ -619,6 +622,7 @@ class FiducialLocalizationEnv(RobotEnv):
         velocity_weight: float = 0.3,
         missing_penalty: float = 1.0,
         success_rms: float = 0.05,
+        action_units: str = "normalized",
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -654,17 +658,18 @@ class FiducialLocalizationEnv(RobotEnv):
             action_low=np.full(6, -1e3),
             action_high=np.full(6, 1e3),
             profile=profile,
+            action_units="physical",
             render_mode=render_mode,
             width=width,
             height=height,
             camera="overview",
         )
-        # The policy's action is the estimate; the carrier's wrench goes to the loop.
-        self.action_space = gym.spaces.Box(
-            np.array([-100.0] * 3 + [-1.0] * 4 + [-50.0] * 3 + [0.0]),
-            np.array([100.0] * 3 + [1.0] * 4 + [50.0] * 3 + [1.0]),
-            dtype=np.float64,
-        )
+        # The policy's action is the estimate (normalized: 0 is the middle of each
+        # range); the carrier's wrench goes to the loop.
+        low = np.array([-100.0] * 3 + [-1.0] * 4 + [-50.0] * 3 + [0.0])
+        high = np.array([100.0] * 3 + [1.0] * 4 + [50.0] * 3 + [1.0])
+        self.action_scaling = ActionScaling(low, high, 0.5 * (low + high), action_units)
+        self.action_space = self.action_scaling.space()
         self._obs = np.zeros(self.obs_layout.size)
         self.observe_channels(
             self._obs,
@@ -708,9 +713,10 @@ class FiducialLocalizationEnv(RobotEnv):
         if bad.size:
             i = int(bad[0])
             raise ValueError(f"action contains NaN or inf at index {i} (value {a[i]})")
-        clipped = np.clip(a, self.action_space.low, self.action_space.high)
-        self._estimate_clipped = bool(np.any(clipped != a))
-        self._estimate = clipped
+        scaling = self.action_scaling
+        lo, hi = (-1.0, 1.0) if scaling.normalized else (scaling.low, scaling.high)
+        self._estimate_clipped = bool(np.any((a < lo) | (a > hi)))
+        self._estimate = np.clip(scaling.to_physical(np.clip(a, lo, hi)), scaling.low, scaling.high)
         return super().step(self._carrier_wrench())
 
     def _action_map(self) -> list[int]:

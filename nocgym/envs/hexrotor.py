@@ -406,6 +406,10 @@ class HexrotorEnv(RobotEnv):
     0.64 m across and 0.2 m high, the thesis's bounding box with the markers.
 
     ## Action space (``action_mode="rotor_speed"``)
+    By default (``action_units="normalized"``) each element is in [-1, 1], linear on each
+    side of the nominal hover speed (``a = 0``) up to the bounds below (``a = -1``, ``a =
+    +1``); ``action_units="physical"`` takes the units and bounds below directly.
+
     | shape | meaning | unit | bounds |
     |---|---|---|---|
     | (6,) | speed commands of rotors 1-6 | rad/s | [0, 838] |
@@ -478,6 +482,7 @@ class HexrotorEnv(RobotEnv):
         *,
         profile: str | dict[str, Any] | HardwareProfile,
         action_mode: str,
+        action_units: str = "normalized",
         duration: float,
         effort_weight: float,
         crash_penalty: float,
@@ -501,8 +506,10 @@ class HexrotorEnv(RobotEnv):
                 Actuation(f"rotor_{i}", square_output=True, output_gain=K_N) for i in range(1, 7)
             ],
             action_mode=action_mode,
+            action_units=action_units,
             action_low=np.zeros(6),
             action_high=np.full(6, MAX_SPEED),
+            action_nominal=np.full(6, HOVER_SPEED),
             profile=profile,
             render_mode=render_mode,
             width=width,
@@ -557,7 +564,7 @@ class HexrotorEnv(RobotEnv):
         super().reset(seed=seed, options=options)
         self._prev[:] = self._xpos
         self._prev_z[:] = self._xmat[2::3]
-        return self._observation(), {
+        return self._observation().astype(np.float32), {
             "true_state": self._true_state(),
             "randomized": dict(self.randomized),
         }
@@ -766,6 +773,7 @@ class HexrotorHoverEnv(HexrotorEnv):
     |---|---|---|
     | ``profile`` | ``"nominal"`` | hardware preset name, table or ``HardwareProfile`` |
     | ``action_mode`` | ``"rotor_speed"`` | the only mode |
+    | ``action_units`` | ``"normalized"`` | or ``"physical"`` (see the action space) |
     | ``duration`` | ``10.0`` | episode length [s] |
     | ``start_offset`` | ``0.1`` | largest start offset per axis [m] |
     | ``start_yaw_offset`` | ``0.2`` | largest start heading offset [rad] |
@@ -787,6 +795,7 @@ class HexrotorHoverEnv(HexrotorEnv):
         self,
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "rotor_speed",
+        action_units: str = "normalized",
         duration: float = HOVER_SECONDS,
         start_offset: float = 0.1,
         start_yaw_offset: float = 0.2,
@@ -809,6 +818,7 @@ class HexrotorHoverEnv(HexrotorEnv):
         super().__init__(
             profile=profile,
             action_mode=action_mode,
+            action_units=action_units,
             duration=duration,
             effort_weight=effort_weight,
             crash_penalty=crash_penalty,
@@ -915,6 +925,7 @@ class HexrotorGoToEnv(HexrotorEnv):
         self,
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "rotor_speed",
+        action_units: str = "normalized",
         duration: float = GOTO_SECONDS,
         waypoint_time: tuple[float, float] = (2.0, 3.0),
         waypoint_distance: tuple[float, float] = (0.5, 1.5),
@@ -949,6 +960,7 @@ class HexrotorGoToEnv(HexrotorEnv):
         super().__init__(
             profile=profile,
             action_mode=action_mode,
+            action_units=action_units,
             duration=duration,
             effort_weight=effort_weight,
             crash_penalty=crash_penalty,
@@ -1102,6 +1114,7 @@ class HexrotorWindowEnv(HexrotorEnv):
         self,
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "rotor_speed",
+        action_units: str = "normalized",
         window: str = "right",
         pass_time: float = 2.0,
         duration: float = WINDOW_SECONDS,
@@ -1130,6 +1143,7 @@ class HexrotorWindowEnv(HexrotorEnv):
         super().__init__(
             profile=profile,
             action_mode=action_mode,
+            action_units=action_units,
             duration=duration,
             effort_weight=effort_weight,
             crash_penalty=crash_penalty,
@@ -1266,6 +1280,7 @@ class HexrotorTwoWindowEnv(HexrotorWindowEnv):
         self,
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "rotor_speed",
+        action_units: str = "normalized",
         pass_time: float = 2.5,
         duration: float = TWO_WINDOW_SECONDS,
         switch_time: tuple[float, float] = (0.5, 1.2),
@@ -1286,6 +1301,7 @@ class HexrotorTwoWindowEnv(HexrotorWindowEnv):
         super().__init__(
             profile=profile,
             action_mode=action_mode,
+            action_units=action_units,
             pass_time=pass_time,
             duration=duration,
             progress_weight=progress_weight,

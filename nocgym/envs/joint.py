@@ -118,6 +118,10 @@ class JointEnv(RobotEnv):
     ``[-step_size, step_size]`` m; the slider should follow.
 
     ## Action space (``action_mode``)
+    By default (``action_units="normalized"``) each element is in [-1, 1], linear on each
+    side of zero force and the rail's centre (``a = 0``) up to the bounds below (``a = -1``,
+    ``a = +1``); ``action_units="physical"`` takes the units and bounds below directly.
+
     | mode | shape | meaning | unit | bounds |
     |---|---|---|---|---|
     | ``torque`` (default) | (1,) | force command to the actuator | N | +-150 |
@@ -165,6 +169,7 @@ class JointEnv(RobotEnv):
     |---|---|---|
     | ``profile`` | ``"nominal"`` | hardware preset name, table or ``HardwareProfile`` |
     | ``action_mode`` | ``"torque"`` | see above |
+    | ``action_units`` | ``"normalized"`` | or ``"physical"`` (see the action space) |
     | ``pd_gains`` | ``(400, 20)`` | embedded PD gains of the position modes |
     | ``step_size`` | ``0.1`` | largest target magnitude [m] |
     | ``step_interval`` | ``0.5`` | time between target jumps [s] |
@@ -181,6 +186,7 @@ class JointEnv(RobotEnv):
         self,
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "torque",
+        action_units: str = "normalized",
         pd_gains: tuple[float, float] = (400.0, 20.0),
         step_size: float = 0.1,
         step_interval: float = 0.5,
@@ -228,6 +234,7 @@ class JointEnv(RobotEnv):
                 )
             ],
             action_mode=action_mode,
+            action_units=action_units,
             action_low=np.array(low),
             action_high=np.array(high),
             profile=profile,

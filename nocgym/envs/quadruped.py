@@ -52,8 +52,7 @@ class RobotFacts:
 HYQ = RobotFacts(
     robot="hyq",
     title="HyQ",
-    # robot-facts.md 3a: HAA -0.2, HFE +-0.75, KFE -+1.5 (front/hind).
-    standing_pose=(-0.2, 0.75, -1.5, -0.2, -0.75, 1.5, -0.2, 0.75, -1.5, -0.2, -0.75, 1.5),
+    standing_pose=assets.ROBOTS["hyq"].standing_pose,
     torque_limit=150.0,
     velocity_limit=12.0,
     kp=300.0,
@@ -69,8 +68,7 @@ HYQ = RobotFacts(
 ANYMAL = RobotFacts(
     robot="anymal",
     title="ANYmal C",
-    # HFE +-0.6, KFE -+1.0 (front/hind), HAA 0: knees bent, feet under the hips.
-    standing_pose=(0.0, 0.6, -1.0, 0.0, -0.6, 1.0, 0.0, 0.6, -1.0, 0.0, -0.6, 1.0),
+    standing_pose=assets.ROBOTS["anymal"].standing_pose,
     torque_limit=40.0,  # thesis: admissible torque; the drives saturate at 80 N m
     velocity_limit=7.5,
     kp=80.0,
@@ -168,6 +166,11 @@ class QuadrupedEnv(RobotEnv):
     sine is positive).
 
     ## Action space
+    By default (``action_units="normalized"``) each element is in [-1, 1], linear on each
+    side of the standing pose and its gravity-compensating torques (``a = 0``) up to the
+    bounds below (``a = -1``, ``a = +1``); ``action_units="physical"`` takes the units and
+    bounds below directly.
+
     | mode | shape | meaning | unit | bounds |
     |---|---|---|---|---|
     | ``position`` (default) | (12,) | joint targets of the low-level PD | rad | joint ranges |
@@ -266,6 +269,7 @@ class QuadrupedEnv(RobotEnv):
     | ``task`` | ``"stand"`` | ``stand``, ``trot``, ``squat_jump`` or ``walk_to`` |
     | ``profile`` | ``"nominal"`` | hardware preset name, table or ``HardwareProfile`` |
     | ``action_mode`` | ``"position"`` | ``position``, ``pd_ff`` or ``torque`` |
+    | ``action_units`` | ``"normalized"`` | or ``"physical"`` (see the action space) |
     | ``duration`` | per task | episode length [s] |
     | ``pushes`` | ``True`` | keep the profile's pushes (Stand) |
     | ``plank`` | ``True`` for Stand | raise the plank under one foot |
@@ -289,6 +293,7 @@ class QuadrupedEnv(RobotEnv):
         task: str = "stand",
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "position",
+        action_units: str = "normalized",
         duration: float | None = None,
         pushes: bool = True,
         plank: bool | None = None,
@@ -399,6 +404,7 @@ class QuadrupedEnv(RobotEnv):
             control_dt=1.0 / control_hz,
             actuation=actuation,
             action_mode=action_mode,
+            action_units=action_units,
             action_low=low,
             action_high=high,
             profile=hardware,
@@ -446,6 +452,17 @@ class QuadrupedEnv(RobotEnv):
         self._contact_force = CONTACT_THRESHOLD * self.total_mass * assets.GRAVITY / 4
         self.standing_height = self._standing_height(np.array(f.standing_pose))
         self._gravity_torque = self._standing_torques()
+        # The operating point a zero normalized action commands: the standing pose held
+        # by its gravity-compensating torques.
+        pose = np.array(f.standing_pose)
+        self._set_action_scaling(
+            action_units,
+            {
+                "position": pose,
+                "pd_ff": np.r_[pose, self._gravity_torque],
+                "torque": self._gravity_torque,
+            }[action_mode],
+        )
         self._pose_array = np.array(f.standing_pose)
         self._joint_q = d.qpos[7:]
         self._effort_scale = 1.0 / (12 * f.torque_limit**2)

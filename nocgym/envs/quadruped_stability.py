@@ -89,6 +89,7 @@ def stand(
         task="stand",
         profile=profile,
         action_mode="pd_ff",
+        action_units="physical",
         pushes=False,
         plank=False,
         duration=duration,

@@ -43,9 +43,11 @@ def run_localization(
     policy.reset()
     tags = info["tags"]
     rows, frames = [], []
+    to_physical = env.unwrapped.action_scaling.to_physical
     while True:
-        a = np.asarray(policy.act(obs), dtype=np.float64)
-        obs, _, terminated, truncated, info = env.step(a)
+        action = policy.act(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        a = to_physical(action)  # the estimate in metres, m/s and a unit quaternion
         ts = info["true_state"]
         truth = (ts["position"], ts["quat"], ts["velocity"])
         rows.append((info["time"], *truth, a[0:3], a[3:7], a[7:10], a[10] > 0.5))

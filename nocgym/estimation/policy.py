@@ -80,6 +80,7 @@ class FiducialEKFPolicy:
     def __init__(self, env: gym.Env, config: EKFConfig | None = None, **overrides: Any) -> None:
         self.ekf = make_ekf(env, config, **overrides)
         self.stream = ImuCameraStream(env, self.ekf)
+        self._scaling = env.unwrapped.action_scaling
 
     def reset(self) -> None:
         self.stream.reset()
@@ -87,8 +88,10 @@ class FiducialEKFPolicy:
     def act(self, obs: np.ndarray) -> np.ndarray:
         est = self.stream(np.asarray(obs, dtype=np.float64)).estimate()
         if est is None:
-            return NO_ESTIMATE.copy()
-        return np.concatenate([est["position"], quat_wxyz(est["rotation"]), est["velocity"], [1.0]])
+            return self._scaling.to_env(NO_ESTIMATE)
+        return self._scaling.to_env(
+            np.concatenate([est["position"], quat_wxyz(est["rotation"]), est["velocity"], [1.0]])
+        )
 
 
 class VisionOnlyPolicy:
@@ -105,6 +108,7 @@ class VisionOnlyPolicy:
             m.reference_tag,
         )  # fmt: skip
         self._t: float | None = None
+        self._scaling = u.action_scaling
 
     def reset(self) -> None:
         self.estimator.reset()
@@ -120,9 +124,9 @@ class VisionOnlyPolicy:
         if obs[self._s["frame_new"]][0] > 0.5:
             e.update(decode_detections(self.layout, obs), t)
         if not e.valid or e.pose is None:
-            return NO_ESTIMATE.copy()
+            return self._scaling.to_env(NO_ESTIMATE)
         R, p = e.pose
-        return np.concatenate([p, quat_wxyz(R), e.velocity, [1.0]])
+        return self._scaling.to_env(np.concatenate([p, quat_wxyz(R), e.velocity, [1.0]]))
 
 
 class MocapView:
@@ -147,6 +151,7 @@ class MocapView:
         blocks += [(b.name, b.size, b.unit, b.frame, b.description) for b in self.task_blocks]
         self.obs_layout = ObsLayout(blocks)
         self.action_space = u.action_space
+        self.action_scaling = u.action_scaling
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.obs_layout.size,))
         self.action_mode = u.action_mode
         self.dt = u.dt
@@ -179,7 +184,8 @@ class EstimatorController:
         self._gyro, self._time = lay["gyro"].slice, lay["time"].slice
         self._copy = [(lay[b.name].slice, own[b.name].slice) for b in self.view.task_blocks]
         self._time_in = own["time"].slice
-        self._hover = np.full(env.action_space.shape, self.view.nominal_model().hover_speed)
+        hover = np.full(env.action_space.shape, self.view.nominal_model().hover_speed)
+        self._hover = env.unwrapped.action_scaling.to_env(hover)
         self.estimates: list[dict[str, np.ndarray]] = []
 
     def reset(self) -> None:

@@ -3,7 +3,9 @@
 One ``step(action)`` is, in order (DESIGN.md, "The env step"):
 
 1. validate the action (wrong shape or NaN/inf raise; out of bounds is clipped and
-   flagged in ``info["action_clipped"]``);
+   flagged in ``info["action_clipped"]``) and map it to physical units
+   (``nocgym.sim.actions``: by default actions are normalized to [-1, 1] around the
+   robot's nominal operating point; ``action_units="physical"`` takes the limits);
 2. setpoint delay line;            \\
 3. embedded low-level controller;   |  at physics rate, ``decimation`` times, in the
 4. actuator model and saturation;   |  compiled loop of ``_hardware.cpp``
@@ -16,6 +18,7 @@ One ``step(action)`` is, in order (DESIGN.md, "The env step"):
 A subclass supplies the model, the task hooks (``_reset_task``, ``_observation``,
 ``_reward_terms``, ``_terminated``, ``_true_state``), ``obs_layout`` and
 ``nominal_model()``; the hardware comes from a profile (see ``nocgym.sim.profile``).
+Observations are float32 vectors (``observation_space``), actions float32 boxes.
 
 The last step of every episode (terminated or truncated) reports it the same way in
 every env: ``info["is_success"]`` (bool), ``info["failure"]`` (``""`` on success, else
@@ -39,6 +42,7 @@ import mujoco
 import numpy as np
 
 from nocgym.sim import _hardware
+from nocgym.sim.actions import ActionScaling
 from nocgym.sim.disturbances import ParameterRandomizer, WindState
 from nocgym.sim.hardware import Delay, SensorModel
 from nocgym.sim.layout import ObsLayout
@@ -115,6 +119,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         action_low: np.ndarray,
         action_high: np.ndarray,
         profile: str | dict[str, Any] | HardwareProfile,
+        action_units: str = "normalized",
+        action_nominal: np.ndarray | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -157,14 +163,15 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
 
         self._channels, sensor_params = self._sensor_channels()
         actuator_params = self._actuator_params()
-        self.action_space = gym.spaces.Box(
-            np.asarray(action_low, dtype=np.float64),
-            np.asarray(action_high, dtype=np.float64),
-            dtype=np.float64,
-        )
+        self._action_low = np.asarray(action_low, dtype=np.float64)
+        self._action_high = np.asarray(action_high, dtype=np.float64)
+        self._set_action_scaling(action_units, action_nominal)
+        # Any finite float32: nothing is clipped, and a non-finite value is outside.
+        big = float(np.finfo(np.float32).max)
         self.observation_space = gym.spaces.Box(
-            -np.inf, np.inf, shape=(self.obs_layout.size,), dtype=np.float64
+            -big, big, shape=(self.obs_layout.size,), dtype=np.float32
         )
+        self._step_limit: int | None = None  # a TimeLimit's, told by LimitAware
 
         na = len(self._actuation)
         self.measurement = np.zeros(len(sensor_params))
@@ -196,7 +203,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._action_shape = self.action_space.shape
         self._action = np.zeros(self._action_shape)
         self._loop.set_action_map(
-            self._action_map(), self.action_space.low.tolist(), self.action_space.high.tolist()
+            self._action_map(), self._action_low.tolist(), self._action_high.tolist()
         )
         self._wind_on = bool(self.profile.wind)
         self._randomizer = ParameterRandomizer(self.model, self.profile.randomize)
@@ -262,7 +269,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         self.saturated[:] = 0
         self.applied[:] = output  # the actuators hold their initial outputs
         self._steps = 0
-        return self._observation(), {
+        return self._observation().astype(np.float32), {
             "true_state": self._true_state(),
             "randomized": dict(self.randomized),
         }
@@ -275,8 +282,21 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"{self.action_mode!r} expects shape {self._action_shape}"
             )
         # Validation and clipping first: a refused action must not move the task on.
+        beyond = False
+        if self._scaling.normalized:
+            bad = np.flatnonzero(~np.isfinite(a))
+            if bad.size:
+                i = int(bad[0])
+                raise ValueError(f"action contains NaN or inf at index {i} (value {a[i]})")
+            beyond = bool(np.any(np.abs(a) > 1.0))
+            # Clipped twice: at +-1, and again at the limits against rounding.
+            a = np.clip(
+                self._scaling.to_physical(np.clip(a, -1.0, 1.0)),
+                self._action_low,
+                self._action_high,
+            )
         action = self._action  # valid until the next step
-        clipped = self._loop.set_action(a, action)
+        clipped = self._loop.set_action(a, action) or beyond
         self._before_physics()
         if self._wind_on:
             self._wind.step(self.np_random, self._base_wrench)
@@ -294,9 +314,44 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         if acc.number or vel.number or pos.number:  # MuJoCo reset the state after a blow-up
             info["diverged"] = True
             terminated = True
-        truncated = not terminated and self._truncated()
+        truncated = not terminated and (
+            self._truncated()
+            or (self._step_limit is not None and self._steps >= self._step_limit * self.decimation)
+        )
         self._step_info(info, terminated, truncated)
-        return obs, reward, terminated, truncated, info
+        return obs.astype(np.float32), reward, terminated, truncated, info
+
+    # -- actions ------------------------------------------------------------------------
+    def _set_action_scaling(self, units: str, nominal: np.ndarray | None = None) -> None:
+        """Sets ``action_scaling`` and ``action_space`` from the limits and ``nominal``.
+
+        ``nominal=None``: zero where the limits straddle it, else their midpoint. A robot
+        whose operating point needs its model (standing torques) calls this again once
+        it has it.
+        """
+        low, high = self._action_low, self._action_high
+        if nominal is None:
+            nominal = np.where((low < 0) & (0 < high), 0.0, 0.5 * (low + high))
+        # _scaling maps what step() receives onto the loop's command; action_scaling is
+        # what a policy's action means (the same, but where the env reinterprets actions).
+        self._scaling = ActionScaling(low, high, np.asarray(nominal, dtype=np.float64), units)
+        self.action_scaling = self._scaling
+        self.action_space = self._scaling.space()
+
+    @property
+    def action_units(self) -> str:
+        """``"normalized"`` ([-1, 1] around the nominal point) or ``"physical"``."""
+        return self.action_scaling.units
+
+    def set_step_limit(self, steps: int | None) -> None:
+        """Ends episodes after ``steps`` control steps as truncated, with their outcome.
+
+        ``gym.make``'s TimeLimit cuts episodes without telling the env; the wrapper
+        ``LimitAware`` passes its limit here so the last step still reports the episode.
+        """
+        if steps is not None and not (isinstance(steps, int) and steps >= 1):
+            raise ValueError(f"step limit must be a whole number >= 1, got {steps!r}")
+        self._step_limit = steps
 
     def set_command_lag(self, seconds: float) -> int:
         """Holds the previous command for ``seconds`` of the next ``step`` (compute time).
@@ -569,3 +624,22 @@ class _Channel:
     sensor: str
     model: SensorModel
     delay_from: int  # channel whose delay draw (and lost frames) this one shares
+
+
+class LimitAware(gym.Wrapper):
+    """Tells the env the step limit of the ``TimeLimit`` it sits in (registered by nocgym).
+
+    The env then reports ``outcome``, ``is_success`` and ``failure`` on the step where
+    the TimeLimit truncates, as on its own last step.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        limit, inner = None, env
+        while isinstance(inner, gym.Wrapper):
+            if isinstance(inner, gym.wrappers.TimeLimit):
+                limit = inner._max_episode_steps
+            inner = inner.env
+        setter = getattr(env.unwrapped, "set_step_limit", None)
+        if setter is not None:
+            setter(limit)

@@ -63,6 +63,7 @@ class MPCPolicy:
         if isinstance(env, str):  # an env id: its spec sheet and layout are the same
             env = gym.make(env)
         base = env.unwrapped
+        self._scaling = base.action_scaling  # the plan is physical; the env's units may not be
         self.task = make_task(base)
         self.config = cfg = load_cost(self.task.cost_name, cost)
         if hasattr(self.task, "configure"):  # a model that takes the cost file's parameters
@@ -152,7 +153,7 @@ class MPCPolicy:
                 self._prepared = plan
             except (RuntimeError, ValueError):  # the next update prepares again or falls back
                 self._prepared = None
-        return action
+        return self._scaling.to_env(action)
 
     # -- internals --------------------------------------------------------------------
     def _update(self, obs: np.ndarray, x: np.ndarray, t: float) -> None:
