@@ -1,6 +1,6 @@
-"""SB3 baselines: hyperparameter files, a smoke training run, weights-only policy files."""
+"""SB3 baselines: hyperparameter files, training runs end to end, resumption, sweeps."""
 
-import shutil
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -10,119 +10,68 @@ import nocgym  # noqa: F401
 from nocgym.bench import parse_suite, read_records, run_suite
 from nocgym.cli import main
 from nocgym.rl import load_artifact, load_hyperparams
-from nocgym.rl.train import train
+from nocgym.rl.sweep import run_sweep, sweep_runs
+from nocgym.rl.train import Run, read_state, status, train
 
 ENV = "nocgym/Hexrotor-Hover-v0"  # short episodes while untrained: cheap evaluations
-TINY = {"timesteps": 256, "n_envs": 2, "eval_freq": 128, "eval_episodes": 1, "minutes": 1.0}
+PPO_TINY = {"timesteps": 512, "n_envs": 4, "n_steps": 64, "batch_size": 128,
+            "eval_freq": 100_000, "eval_episodes": 2, "checkpoint_freq": 256}
 
 
 def test_hyperparameter_files_merge_defaults_env_tables_and_overrides():
     joint = load_hyperparams("ppo", "nocgym/Joint-v0")
-    assert joint.algo_kwargs["gamma"] == 0.995 and joint.n_envs == 4
+    assert joint.algo_kwargs["gamma"] == 0.995 and joint.n_envs == 32
     assert load_hyperparams("ppo", ENV).algo_kwargs["gamma"] == 0.99
-    assert load_hyperparams("sac", ENV, {"minutes": 2}).minutes == 2.0
+    assert load_hyperparams("sac", ENV).max_minutes is None
+    assert load_hyperparams("sac", ENV, {"max_minutes": 2}).max_minutes == 2.0
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['n_step'\]"):
         load_hyperparams("ppo", ENV, {"n_step": 8})
     with pytest.raises(ValueError, match="net_arch must be list"):
         load_hyperparams("sac", ENV, {"net_arch": 64})
     with pytest.raises(ValueError, match="unknown algorithm 'dqn'"):
         load_hyperparams("dqn", ENV)
+    with pytest.raises(ValueError, match="max_minutes must be > 0"):
+        load_hyperparams("ppo", ENV, {"max_minutes": float("nan")})
+    with pytest.raises(ValueError, match="checkpoint_freq must be >= 1"):
+        load_hyperparams("ppo", ENV, {"checkpoint_freq": 0})
+    # the budget is not part of a run's identity; the algorithm's settings are
+    a, b = load_hyperparams("ppo", ENV), load_hyperparams("ppo", ENV, {"timesteps": 9})
+    assert a.identity() == b.identity()
+    assert a.identity() != load_hyperparams("ppo", ENV, {"gamma": 0.9}).identity()
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    root = tmp_path_factory.mktemp("rl")
-    meta = train(
-        "ppo",
-        ENV,
-        overrides={**TINY, "n_steps": 64, "batch_size": 64},
-        policies=root / "policies",
-        curves=root / "curves",
-        tensorboard=root / "tb",
-        progress=False,
-    )
-    return root, meta
+    """A tiny PPO run on two worker processes, the train -> file -> bench path."""
+    out = tmp_path_factory.mktemp("rl")
+    meta = train("ppo", ENV, overrides=PPO_TINY, out=out, workers=2, progress=False)
+    return out, meta
 
 
-def test_a_smoke_run_writes_policy_sidecar_and_curve(trained):
-    root, meta = trained
-    assert meta["budget"]["timesteps_done"] >= 256 and meta["budget"]["stopped_by"] == "timesteps"
-    assert (root / "policies/ppo/Hexrotor-Hover-v0.zip").stat().st_size < 1_000_000
-    curve = (root / "curves/ppo/Hexrotor-Hover-v0.json").read_text()
-    assert '"timesteps": [' in curve and '"return_mean": [' in curve
+def test_a_short_run_spends_its_budget_evaluates_and_records_the_machine(trained):
+    out, meta = trained
+    b = meta["budget"]
+    assert b["timesteps_done"] >= 512 and b["complete"] and b["stopped_by"] == "timesteps"
+    assert b["workers"] == 2 and b["cores"] >= 1 and len(b["loadavg"]) == 3
+    assert b["wall_seconds"] > 0 and len(b["sittings"]) == 1
+    # eval_freq above the budget: still evaluated, at the end
+    curve = json.loads((out / "training/ppo/nominal/seed0/Hexrotor-Hover-v0.json").read_text())
+    assert curve["timesteps"] == [b["timesteps_done"]] and len(curve["return_mean"]) == 1
+    assert meta["final_eval"]["return_mean"] == curve["return_mean"][0]
+    assert meta["final_eval"]["success_rate"] in (0.0, 0.5, 1.0)
+    policy = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
+    assert policy.stat().st_size < 1_000_000
+    assert policy.with_suffix(".vecnormalize.pkl").is_file()
+    assert meta["action_map"]["kind"] == "normalized" and meta["sb3_env_wrapper"] is None
 
 
-def test_the_policy_loads_without_unpickling_and_acts_as_sb3_does(trained, monkeypatch):
-    from stable_baselines3 import PPO
-
-    root, _ = trained
-    path = root / "policies/ppo/Hexrotor-Hover-v0.zip"
-    env = gym.make(ENV)
-    model = PPO.load(path, device="cpu")  # the reference, unpickled on purpose here
-
-    import pickle
-
-    import cloudpickle
-    import torch
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("the policy file was unpickled")
-
-    torch_load = torch.load
-
-    def weights_only(*args, **kwargs):
-        assert kwargs.get("weights_only") is True, "torch.load without weights_only"
-        return torch_load(*args, **kwargs)
-
-    for module, name in (
-        (pickle, "loads"),
-        (pickle, "load"),
-        (cloudpickle, "loads"),
-        (cloudpickle, "load"),
-    ):
-        monkeypatch.setattr(module, name, refuse)
-    monkeypatch.setattr(torch, "load", weights_only)
-    artifact = load_artifact(path, env)
-    monkeypatch.undo()
-    norm = artifact.meta["obs_normalization"]
-    obs, _ = env.reset(seed=0)
-    low, high = env.action_space.low, env.action_space.high
-    for _ in range(5):
-        x = np.clip(
-            (obs - norm["mean"]) / np.sqrt(np.array(norm["var"]) + norm["epsilon"]), -10, 10
-        )
-        a, _ = model.predict(x.astype(np.float32), deterministic=True)
-        expected = low + (np.clip(a, -1, 1) + 1) / 2 * (high - low)
-        action = artifact.predict(obs)
-        np.testing.assert_allclose(action, expected, rtol=1e-4, atol=1e-3)
-        obs, *_ = env.step(action)
-
-
-def test_a_zip_without_its_sidecar_needs_explicit_trust(trained, tmp_path):
-    root, _ = trained
-    alone = tmp_path / "alone.zip"
-    shutil.copy(root / "policies/ppo/Hexrotor-Hover-v0.zip", alone)
-    env = gym.make(ENV)
-    with pytest.raises(ValueError, match="trust_pickle=True"):
-        load_artifact(alone, env)
-    assert load_artifact(alone, env, trust_pickle=True).predict(env.reset(seed=0)[0]).shape == (6,)
-    with pytest.raises(ValueError, match="observations"):
-        load_artifact(root / "policies/ppo/Hexrotor-Hover-v0.zip", gym.make("nocgym/Joint-v0"))
-
-
-def test_a_trained_policy_runs_in_a_suite_with_its_file_hash_and_budget(trained, tmp_path):
-    root, meta = trained
-    suite = parse_suite(
-        {
-            "name": "rl",
-            "envs": [ENV],
-            "profiles": ["nominal"],
-            "seeds": [0],
-            "policies": [
-                {"name": "ppo", "kind": "sb3", "path": str(root / "policies/ppo/{env}.zip")}
-            ],
-        }
-    )
+def test_the_policy_runs_in_a_bench_suite_with_its_hash_and_budget(trained, tmp_path):
+    out, meta = trained
+    path = out / "policies/ppo/nominal/seed0/{env}.zip"
+    suite = parse_suite({
+        "name": "rl", "envs": [ENV], "profiles": ["nominal"], "seeds": [0],
+        "policies": [{"name": "ppo", "kind": "sb3", "path": str(path)}],
+    })
     run_suite(suite, tmp_path / "r.jsonl", workers=1, progress=False)
     (r,) = read_records(tmp_path / "r.jsonl")
     assert r["error"] is None and r["steps"] > 0
@@ -130,33 +79,123 @@ def test_a_trained_policy_runs_in_a_suite_with_its_file_hash_and_budget(trained,
     assert r["policy"]["trained_steps"] == meta["budget"]["timesteps_done"]
 
 
-def test_sac_smoke_run_and_the_train_command(tmp_path, capsys):
-    assert (
-        main(
-            [
-                "train",
-                "sac",
-                ENV,
-                "--timesteps",
-                "300",
-                "--set",
-                "learning_starts=100",
-                "--set",
-                "eval_freq=150",
-                "--set",
-                "eval_episodes=1",
-                "--quiet",
-                "--policies",
-                str(tmp_path / "p"),
-                "--curves",
-                str(tmp_path / "c"),
-                "--tensorboard",
-                str(tmp_path / "tb"),
-            ]
-        )
-        == 0
-    )
-    assert "sac nocgym/Hexrotor-Hover-v0: 300 steps" in capsys.readouterr().out
-    assert load_artifact(tmp_path / "p/sac/Hexrotor-Hover-v0.zip", gym.make(ENV))
+def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    out, _ = trained
+    zip_ = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
+    venv = DummyVecEnv([lambda: gym.make(ENV)])
+    venv = VecNormalize.load(str(zip_.with_suffix(".vecnormalize.pkl")), venv)
+    venv.training, venv.norm_reward = False, False
+    model = PPO.load(zip_, device="cpu")
+    env = gym.make(ENV)
+    artifact = load_artifact(zip_, env)
+    venv.seed(3)
+    obs = venv.reset()
+    raw, _ = env.reset(seed=3)
+    for _ in range(20):
+        np.testing.assert_allclose(venv.get_original_obs()[0], raw, rtol=1e-6)
+        sb3_action, _ = model.predict(obs, deterministic=True)
+        ours = artifact.predict(raw)
+        np.testing.assert_allclose(sb3_action[0], ours, rtol=1e-5, atol=1e-6)
+        obs, *_ = venv.step(sb3_action)
+        raw, *_ = env.step(ours)
+
+
+def test_an_interrupted_run_resumes_from_its_checkpoint_and_a_finished_one_is_skipped(
+    tmp_path, monkeypatch
+):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    over = {**PPO_TINY, "timesteps": 768}
+    calls = {"n": 0}
+    step_wait = VecNormalize.step_wait
+
+    def dies_after_a_checkpoint(self):  # Ctrl-C in the middle of the second rollout
+        calls["n"] += 1
+        if calls["n"] == 100:
+            raise KeyboardInterrupt
+        return step_wait(self)
+
+    monkeypatch.setattr(VecNormalize, "step_wait", dies_after_a_checkpoint)
+    with pytest.raises(KeyboardInterrupt):
+        train("ppo", ENV, overrides=over, out=tmp_path, workers=1, progress=False)
+    monkeypatch.undo()
+    run = Run("ppo", ENV, overrides=over)
+    state = read_state(run.paths(tmp_path)["run"])
+    assert status(run, tmp_path) == "partial" and 256 <= state["timesteps_done"] < 768
+    assert state["sittings"][0]["to_timesteps"] == state["timesteps_done"]
+    meta = train("ppo", ENV, overrides=over, out=tmp_path, workers=1, progress=False)
+    b = meta["budget"]
+    assert not meta["skipped"] and b["complete"] and len(b["sittings"]) == 2
+    assert b["sittings"][1]["from_timesteps"] == state["timesteps_done"]
+    assert status(run, tmp_path) == "done"
+    assert train("ppo", ENV, overrides=over, out=tmp_path, workers=1, progress=False)["skipped"]
+    # a larger budget continues the finished run; other settings are refused
+    more = train("ppo", ENV, overrides={**over, "timesteps": 1024}, out=tmp_path, workers=1,
+                 progress=False)
+    assert more["budget"]["timesteps_done"] >= 1024 and len(more["budget"]["sittings"]) == 3
+    with pytest.raises(ValueError, match=r"other settings \(gamma differ\).*another --out"):
+        train("ppo", ENV, overrides={**over, "gamma": 0.9}, out=tmp_path, workers=1)
+
+
+def test_sac_checkpoints_its_replay_buffer_and_the_wall_clock_cap_stops_a_sitting(tmp_path):
+    over = {"timesteps": 400, "n_envs": 1, "learning_starts": 50, "eval_episodes": 1,
+            "checkpoint_freq": 200, "net_arch": [32, 32], "max_minutes": 1e-4}
+    meta = train("sac", ENV, overrides=over, out=tmp_path, workers=1, progress=False)
+    b = meta["budget"]
+    assert b["stopped_by"] == "max_minutes" and not b["complete"]
+    assert b["timesteps_done"] < 400 and meta["final_eval"]["timesteps"] == b["timesteps_done"]
+    folder = Run("sac", ENV, overrides=over).paths(tmp_path)["run"] / "checkpoint"
+    assert (folder / "replay_buffer.pkl").is_file()
+    meta = train("sac", ENV, overrides={**over, "max_minutes": 5}, out=tmp_path, workers=1,
+                 progress=False)
+    assert meta["budget"]["complete"] and meta["budget"]["timesteps_done"] == 400
+
+
+def test_the_train_command_sweeps_seeds_and_profiles_and_publishes_only_when_asked(
+    tmp_path, capsys
+):
+    args = ["train", "ppo", ENV, "--seeds", "0", "1", "2", "--profiles", "ideal",
+            "--timesteps", "128", "--set", "n_envs=2", "--set", "n_steps=64",
+            "--set", "batch_size=64", "--set", "eval_episodes=1", "--workers", "1", "--quiet",
+            "--out", str(tmp_path / "out"), "--leaderboards", str(tmp_path / "lb")]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "ppo nocgym/Hexrotor-Hover-v0 ideal seed 2: 128 steps" in text
+    assert "3 runs: 0 already finished, 3 trained now" in text
+    assert not (tmp_path / "lb").exists()
+    assert main([*args, "--publish"]) == 0
+    assert "3 runs: 3 already finished, 0 trained now" in capsys.readouterr().out
+    for seed in (0, 1, 2):
+        folder = tmp_path / f"lb/policies/ppo/ideal/seed{seed}"
+        assert {p.name for p in folder.iterdir()} == {
+            "Hexrotor-Hover-v0.zip", "Hexrotor-Hover-v0.json",
+            "Hexrotor-Hover-v0.vecnormalize.pkl",
+        }
+        assert (tmp_path / f"lb/training/ppo/ideal/seed{seed}/Hexrotor-Hover-v0.json").is_file()
+        load_artifact(folder / "Hexrotor-Hover-v0.zip", gym.make(ENV, profile="ideal"))
+    assert main([*args[:3], "--seeds", "0", *args[7:], "--publish"]) == 2
+    assert "publishing needs >= 3 training seeds" in capsys.readouterr().err
     assert main(["train", "sac", "nocgym/Nope-v0"]) == 2
     assert "unknown env id or tag" in capsys.readouterr().err
+    assert main(["train", "ppo,dqn", ENV]) == 2
+    assert "unknown algorithm 'dqn'" in capsys.readouterr().err
+
+
+def test_a_ray_sweep_trains_on_two_workers_and_skips_finished_runs(tmp_path):
+    over = {"timesteps": 128, "n_envs": 2, "n_steps": 64, "batch_size": 64, "eval_episodes": 1}
+    runs = sweep_runs(["ppo"], [ENV], ["nominal"], [0, 1], over)
+    summary = run_sweep(runs, tmp_path, backend="ray", workers=2, progress=False)
+    assert (summary.total, summary.skipped, summary.trained) == (2, 0, 2)
+    for run in runs:
+        assert status(run, tmp_path) == "done"
+        policy = run.paths(tmp_path)["policy"]
+        assert load_artifact(policy, gym.make(ENV)).meta["seed"] == run.seed
+    again = run_sweep(runs, tmp_path, backend="ray", workers=2, progress=False)
+    assert (again.skipped, again.trained) == (2, 0)
+    with pytest.raises(ValueError, match="seeds repeat"):
+        sweep_runs(["ppo"], [ENV], ["nominal"], [0, 0])
+    with pytest.raises(ValueError, match="unknown backend 'spark'"):
+        run_sweep(runs, tmp_path, backend="spark")
