@@ -5,7 +5,7 @@
 #       --conf-file nocgym/rl/hyperparams/ppo.yml
 nocgym/ANYmal-SquatJump-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -14,7 +14,7 @@ nocgym/ANYmal-SquatJump-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -24,7 +24,7 @@ nocgym/ANYmal-SquatJump-v0:
   ent_coef: 0.0
 nocgym/ANYmal-Stand-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -33,7 +33,7 @@ nocgym/ANYmal-Stand-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -43,7 +43,7 @@ nocgym/ANYmal-Stand-v0:
   ent_coef: 0.0
 nocgym/ANYmal-Trot-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -52,7 +52,7 @@ nocgym/ANYmal-Trot-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -62,7 +62,7 @@ nocgym/ANYmal-Trot-v0:
   ent_coef: 0.0
 nocgym/Ballbot-Balance-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -71,7 +71,7 @@ nocgym/Ballbot-Balance-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -81,7 +81,7 @@ nocgym/Ballbot-Balance-v0:
   ent_coef: 0.0
 nocgym/Ballbot-GoTo-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -90,7 +90,7 @@ nocgym/Ballbot-GoTo-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -100,7 +100,7 @@ nocgym/Ballbot-GoTo-v0:
   ent_coef: 0.0
 nocgym/Ballbot-Joystick-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -109,7 +109,7 @@ nocgym/Ballbot-Joystick-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -119,7 +119,7 @@ nocgym/Ballbot-Joystick-v0:
   ent_coef: 0.0
 nocgym/Fiducial-Localization-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -128,7 +128,7 @@ nocgym/Fiducial-Localization-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -138,7 +138,7 @@ nocgym/Fiducial-Localization-v0:
   ent_coef: 0.0
 nocgym/Hexrotor-FiducialHover-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -147,7 +147,7 @@ nocgym/Hexrotor-FiducialHover-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -157,7 +157,7 @@ nocgym/Hexrotor-FiducialHover-v0:
   ent_coef: 0.0
 nocgym/Hexrotor-GoTo-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -166,7 +166,7 @@ nocgym/Hexrotor-GoTo-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -176,7 +176,7 @@ nocgym/Hexrotor-GoTo-v0:
   ent_coef: 0.0
 nocgym/Hexrotor-Hover-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -185,7 +185,7 @@ nocgym/Hexrotor-Hover-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -195,7 +195,7 @@ nocgym/Hexrotor-Hover-v0:
   ent_coef: 0.0
 nocgym/Hexrotor-TwoWindow-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -204,7 +204,7 @@ nocgym/Hexrotor-TwoWindow-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -214,7 +214,7 @@ nocgym/Hexrotor-TwoWindow-v0:
   ent_coef: 0.0
 nocgym/Hexrotor-Window-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -223,7 +223,7 @@ nocgym/Hexrotor-Window-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -233,7 +233,7 @@ nocgym/Hexrotor-Window-v0:
   ent_coef: 0.0
 nocgym/HyQ-SquatJump-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -242,7 +242,7 @@ nocgym/HyQ-SquatJump-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -252,7 +252,7 @@ nocgym/HyQ-SquatJump-v0:
   ent_coef: 0.0
 nocgym/HyQ-Stand-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -261,7 +261,7 @@ nocgym/HyQ-Stand-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -271,7 +271,7 @@ nocgym/HyQ-Stand-v0:
   ent_coef: 0.0
 nocgym/HyQ-Trot-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -280,7 +280,7 @@ nocgym/HyQ-Trot-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -290,7 +290,7 @@ nocgym/HyQ-Trot-v0:
   ent_coef: 0.0
 nocgym/HyQ-WalkTo-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -299,7 +299,7 @@ nocgym/HyQ-WalkTo-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
@@ -309,7 +309,7 @@ nocgym/HyQ-WalkTo-v0:
   ent_coef: 0.0
 nocgym/Joint-v0:
   n_timesteps: 2000000
-  n_envs: 32
+  n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -318,7 +318,7 @@ nocgym/Joint-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 128
+  n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
