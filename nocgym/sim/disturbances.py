@@ -12,14 +12,25 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from nocgym.sim import checks
+
 DIRECTIONS = ("horizontal", "vertical", "any", "x", "y", "z")
 
 
-def _range(value: float | tuple[float, float] | list[float], what: str) -> tuple[float, float]:
-    if isinstance(value, int | float):
-        return float(value), float(value)
-    lo, hi = (float(v) for v in value)
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+def _range(
+    value: float | tuple[float, float] | list[float],
+    what: str,
+    low: float = -checks.MAX_MAGNITUDE,
+    high: float = checks.MAX_MAGNITUDE,
+) -> tuple[float, float]:
+    """A number or ``[min, max]`` with finite ends in [low, high], as (min, max)."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        v = checks.real(value, what, low, high)
+        return v, v
+    if not (isinstance(value, list | tuple) and len(value) == 2):
+        raise ValueError(f"{what} must be a number or [min, max], got {value!r}")
+    lo, hi = (checks.real(v, what, low, high) for v in value)
+    if lo > hi:
         raise ValueError(f"{what} must be a number or [min, max] with min <= max, got {value!r}")
     return lo, hi
 
@@ -45,16 +56,14 @@ class Pushes:
     direction: str = "horizontal"
 
     def __post_init__(self) -> None:
-        for name in ("force", "torque", "interval"):
-            lo, _ = _range(getattr(self, name), f"pushes {name}")
-            if lo < 0:
-                raise ValueError(f"pushes {name} must be >= 0")
-        if _range(self.interval, "pushes interval")[0] <= 0:
-            raise ValueError("pushes interval must be > 0 s")
-        if not (self.duration > 0 and math.isfinite(self.duration)):
-            raise ValueError(f"pushes duration must be > 0 s, got {self.duration!r}")
-        if not (self.start >= 0 and math.isfinite(self.start)):
-            raise ValueError(f"pushes start must be >= 0 s, got {self.start!r}")
+        _range(self.force, "pushes force [N]", 0.0, 1e5)
+        _range(self.torque, "pushes torque [N m]", 0.0, 1e5)
+        # At most 1 / MIN_PUSH_INTERVAL pushes per second: the schedule stays small.
+        _range(self.interval, "pushes interval [s]", checks.MIN_PUSH_INTERVAL, 1e4)
+        checks.positive(self.duration, "pushes duration", 10.0, "s")
+        checks.nonnegative(self.start, "pushes start", 1e4, "s")
+        if self.stop is not None:
+            checks.nonnegative(self.stop, "pushes stop", 1e4, "s")
         if self.stop is not None and not self.stop >= self.start:
             raise ValueError(f"pushes stop ({self.stop} s) must not be before start")
         if self.direction not in DIRECTIONS:
@@ -106,12 +115,12 @@ class Wind:
     gust_time: float = 1.0
 
     def __post_init__(self) -> None:
-        if len(self.mean) != 3 or not all(math.isfinite(v) for v in self.mean):
-            raise ValueError(f"wind mean must be 3 finite numbers [N], got {self.mean!r}")
-        if not (self.gust_std >= 0 and math.isfinite(self.gust_std)):
-            raise ValueError(f"wind gust_std must be >= 0 N, got {self.gust_std!r}")
-        if not self.gust_time > 0:
-            raise ValueError(f"wind gust_time must be > 0 s, got {self.gust_time!r}")
+        if len(self.mean) != 3:
+            raise ValueError(f"wind mean must be 3 numbers [N], got {self.mean!r}")
+        for v in self.mean:
+            checks.real(v, "wind mean", -1e4, 1e4, unit="N")
+        checks.nonnegative(self.gust_std, "wind gust_std", 1e4, "N")
+        checks.positive(self.gust_time, "wind gust_time", 1e3, "s")
 
 
 class WindState:
@@ -169,7 +178,7 @@ class Randomization:
 
     def __post_init__(self) -> None:
         for name in ("mass", "inertia", "friction"):
-            lo, _ = _range(getattr(self, name), f"randomize {name}")
+            lo, _ = _range(getattr(self, name), f"randomize {name} scale factor", 0.0, 10.0)
             if lo <= 0:
                 raise ValueError(f"randomize {name} scale factors must be > 0")
 

@@ -43,6 +43,7 @@ import numpy as np
 
 from nocgym.sim import _hardware
 from nocgym.sim.actions import ActionScaling
+from nocgym.sim.checks import checked_init
 from nocgym.sim.disturbances import ParameterRandomizer, WindState
 from nocgym.sim.hardware import Delay, SensorModel
 from nocgym.sim.layout import ObsLayout
@@ -107,6 +108,14 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     # MuJoCo offers only the velocity (a wheel on a ball joint has no angle to read).
     integrated_sensors: ClassVar[frozenset[str]] = frozenset()
     obs_layout: ObsLayout
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        # Every env's constructor arguments pass the common checks (finite, bounded,
+        # weights >= 0) before the env's own: one validation layer for every robot.
+        super().__init_subclass__(**kwargs)
+        init = cls.__dict__.get("__init__")
+        if init is not None and not getattr(init, "__checked__", False):
+            cls.__init__ = checked_init(init)
 
     def __init__(
         self,

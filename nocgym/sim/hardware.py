@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm
 
-from nocgym.sim import _hardware
+from nocgym.sim import _hardware, checks
 
 ACTUATOR_TYPES = ("ideal", "second_order", "first_order", "series_elastic")
 _TYPE_CODE = {name: code for code, name in enumerate(ACTUATOR_TYPES)}
@@ -54,8 +54,8 @@ class Delay:
     def __post_init__(self) -> None:
         for name in ("min", "max"):
             v = getattr(self, name)
-            if v is not None and (not math.isfinite(v) or v < 0):
-                raise ValueError(f"delay {name} must be a finite duration >= 0 s, got {v!r}")
+            if v is not None:
+                checks.delay(v, f"delay {name}")
         if self.max is not None and self.max < self.min:
             raise ValueError(f"delay max ({self.max} s) is below delay min ({self.min} s)")
 
@@ -126,21 +126,28 @@ class ActuatorModel:
         if self.type not in ACTUATOR_TYPES:
             raise ValueError(f"actuator type {self.type!r} is unknown; use one of {ACTUATOR_TYPES}")
         if self.type in ("second_order", "series_elastic"):
-            if self.wn is None or not self.wn > 0:
-                raise ValueError(f"{self.type} actuator needs wn > 0 rad/s, got {self.wn!r}")
-            if not self.zeta > 0:
-                raise ValueError(f"actuator zeta must be > 0, got {self.zeta!r}")
+            if self.wn is None:
+                raise ValueError(f"{self.type} actuator needs wn > 0 rad/s")
+            checks.positive(self.wn, "actuator wn", checks.MAX_BANDWIDTH, "rad/s")
+        checks.positive(self.zeta, "actuator zeta", 100.0)
         if self.type == "first_order":
             for name in ("tau_rise", "tau_fall"):
                 v = getattr(self, name)
-                if v is None or not v > 0:
-                    raise ValueError(f"first_order actuator needs {name} > 0 s, got {v!r}")
-        if self.type == "series_elastic" and (self.stiffness is None or not self.stiffness > 0):
-            raise ValueError(f"series_elastic actuator needs stiffness > 0, got {self.stiffness!r}")
-        if not self.effort_limit > 0:
-            raise ValueError(f"actuator effort_limit must be > 0, got {self.effort_limit!r}")
-        if not self.velocity_limit > 0:
-            raise ValueError(f"actuator velocity_limit must be > 0, got {self.velocity_limit!r}")
+                if v is None:
+                    raise ValueError(f"first_order actuator needs {name} > 0 s")
+                checks.positive(v, f"actuator {name}", checks.MAX_TIME_CONSTANT, "s")
+        if self.type == "series_elastic":
+            if self.stiffness is None:
+                raise ValueError("series_elastic actuator needs stiffness > 0")
+            checks.positive(self.stiffness, "actuator stiffness", 1e9, "N m/rad")
+        checks.nonnegative(self.damping, "actuator damping", 1e9)
+        checks.positive(self.effort_limit, "actuator effort_limit", allow_inf=True)
+        checks.positive(self.velocity_limit, "actuator velocity_limit", allow_inf=True)
+        for name in ("lower", "upper"):
+            if getattr(self, name) is not None:
+                checks.real(getattr(self, name), f"actuator {name}")
+        if self.saturation_effort is not None:
+            checks.positive(self.saturation_effort, "actuator saturation_effort")
         lo, hi = self.bounds
         if not lo < hi:
             raise ValueError(f"actuator lower ({lo}) must be below upper ({hi})")
@@ -209,22 +216,26 @@ class SensorModel:
     frame_with: str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("noise_density", "noise_std", "bias_density", "bias_init_std", "quantum"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"sensor {name} must be finite and >= 0, got {v!r}")
+        for name in ("noise_density", "noise_std", "bias_density", "bias_init_std"):
+            checks.nonnegative(getattr(self, name), f"sensor {name}", checks.MAX_MAGNITUDE)
+        # A resolution is 0 (none) or at least 1e-9 units: finer ones overflow the counts.
+        if self.quantum != 0:
+            checks.real(self.quantum, "sensor quantum", 1e-9, checks.MAX_MAGNITUDE)
         if self.noise_density and self.noise_std:
             raise ValueError("give a sensor noise_density or a noise_std, not both")
-        if not 0 <= self.dropout < 1:
+        if not (checks.nonnegative(self.dropout, "sensor dropout") < 1):
             raise ValueError(f"sensor dropout must be in [0, 1), got {self.dropout!r}")
-        if self.rate is not None and not self.rate > 0:
-            raise ValueError(f"sensor rate must be > 0 Hz, got {self.rate!r}")
-        if self.counts_per_unit is not None and not self.counts_per_unit > 0:
-            raise ValueError(f"sensor counts_per_unit must be > 0, got {self.counts_per_unit!r}")
+        if self.rate is not None:
+            checks.real(self.rate, "sensor rate", *checks.SENSOR_RATES, unit="Hz")
+        if self.counts_per_unit is not None:
+            checks.positive(self.counts_per_unit, "sensor counts_per_unit", 1e9)
         if (self.adc_bits is None) != (self.adc_range is None):
             raise ValueError("sensor adc_bits and adc_range go together")
-        if self.adc_bits is not None and not (self.adc_bits >= 1 and self.adc_range > 0):
-            raise ValueError("sensor adc_bits must be >= 1 and adc_range > 0")
+        if self.adc_bits is not None:
+            bits = self.adc_bits
+            if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 32:
+                raise ValueError(f"sensor adc_bits must be a whole number in [1, 32], got {bits!r}")
+            checks.positive(self.adc_range, "sensor adc_range", checks.MAX_MAGNITUDE)
         if (
             sum(
                 x is not None and x != 0
