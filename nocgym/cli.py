@@ -84,31 +84,43 @@ def bench(args: argparse.Namespace) -> int:
     """Runs a benchmark suite into a records file, then writes a leaderboard from it.
 
     SUITE is a suite file or the name of a shipped suite (quick, leaderboard). A run that
-    is stopped continues where it stopped when the same command is given again. Policy
-    files are loaded only from the paths the suite names; SB3 zips without their JSON
-    sidecar are refused unless the suite sets trust_pickle (they are unpickled, which
-    runs code: trust the file first).
+    is stopped (Ctrl-C, SIGTERM: exit code 130, 143) continues where it stopped when the
+    same command is given again. Policy files are loaded only from the paths the suite
+    names; SB3 zips without their JSON sidecar are refused unless the suite sets
+    trust_pickle or --trust-pickle is given (they are unpickled, which runs code: trust
+    the file first).
     """
-    from nocgym.bench import load_suite, run_suite
+    from nocgym.bench import Interrupted, load_suite, run_suite
     from nocgym.bench.leaderboard import write_leaderboard
 
+    records = None
     try:
         suite = load_suite(args.suite)
+        if args.trust_pickle:
+            suite = suite.trusting_pickles()
         records = Path(args.records or Path(args.out) / "records" / f"{suite.name}.jsonl")
         summary = run_suite(
             suite, records, backend=args.backend, workers=args.workers, address=args.address,
             progress=not args.quiet,
         )
+        if not args.no_leaderboard:
+            files = write_leaderboard(records.parent, args.out, curves=args.curves)
     except (ValueError, RuntimeError) as e:
         print(f"nocgym bench: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as e:  # SIGINT, or SIGTERM during the run (Interrupted)
+        s = getattr(e, "summary", None)
+        done = f"; {s.skipped + s.ran} of {s.total} episodes recorded in {records}" if s else ""
+        again = "; the same command resumes" if records else ""
+        name = str(e) if isinstance(e, Interrupted) else "SIGINT"
+        print(f"nocgym bench: stopped by {name}{done}{again}", file=sys.stderr)
+        return e.exit_code if isinstance(e, Interrupted) else 130
     print(
         f"{suite.name}: {summary.total} episodes, {summary.skipped} already recorded, "
         f"{summary.ran} run now ({summary.failed} unsuccessful, {summary.errors} raised); "
         f"records in {records}"
     )
     if not args.no_leaderboard:
-        files = write_leaderboard(records.parent, args.out, curves=args.curves)
         print(f"leaderboard: {next(f for f in files if f.name == 'README.md')}, "
               f"{next(f for f in files if f.name == 'index.html')}")
     return 0
@@ -264,6 +276,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--address", help="Ray cluster address (default: start a local one)")
     p.add_argument("--curves", default="leaderboards/training", help="training curves folder")
     p.add_argument("--no-leaderboard", action="store_true", help="only run the episodes")
+    p.add_argument(
+        "--trust-pickle", action="store_true",
+        help="load SB3 zips without sidecar by unpickling them (runs code: trusted files only)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=bench)
     p = sub.add_parser(

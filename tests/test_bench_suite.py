@@ -20,7 +20,7 @@ def table(**changes):
     [
         ({"colour": "red"}, r"unknown key\(s\) \['colour'\]"),
         ({"envs": ["nocgym/Nope-v0"]}, "unknown env id or tag 'nocgym/Nope-v0'"),
-        ({"seeds": 0}, "seeds must be a count >= 1"),
+        ({"seeds": 0}, r"seeds must be a count in \[1, "),
         ({"seeds": [1, 1]}, "repeat a seed"),
         ({"episodes": 1.5}, "episodes must be an integer"),
         ({"latency": "fast"}, "latency must be 'none', 'measured' or seconds"),
@@ -90,7 +90,9 @@ def test_an_unloadable_policy_file_is_refused_before_any_episode(tmp_path):
     (tmp_path / "Joint-v0.zip").write_bytes(b"not a zip")
     (tmp_path / "Joint-v0.json").write_text('{"format": 1}')
     _refused_before_any_episode(
-        table(envs=["nocgym/Joint-v0"], policies=[missing]), tmp_path, "cannot load policy file"
+        table(envs=["nocgym/Joint-v0"], policies=[missing]),
+        tmp_path,
+        r"policy 'ppo' on nocgym/Joint-v0: .*Joint-v0\.(zip|json)",  # the file it refuses
     )
     (tmp_path / "Joint-v0.json").unlink()
     _refused_before_any_episode(

@@ -8,11 +8,12 @@
 from nocgym.bench.episode import run_episode
 from nocgym.bench.policy import KINDS, Policy, PolicySpec
 from nocgym.bench.records import RecordStore, read_records
-from nocgym.bench.runner import RunSummary, run_suite
+from nocgym.bench.runner import Interrupted, RunSummary, run_suite
 from nocgym.bench.suite import Suite, Task, load_suite, parse_suite
 
 __all__ = [
     "KINDS",
+    "Interrupted",
     "Policy",
     "PolicySpec",
     "RecordStore",

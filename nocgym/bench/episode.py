@@ -23,9 +23,9 @@ import gymnasium as gym
 import numpy as np
 
 from nocgym.bench.policy import Policy
+from nocgym.bench.records import SCHEMA
 from nocgym.bench.suite import Task
 
-SCHEMA = 1
 KEY_PACKAGES = ("numpy", "scipy", "mujoco", "gymnasium", "torch", "stable-baselines3")
 _CACHE: OrderedDict[tuple, tuple[gym.Env, Policy]] = OrderedDict()
 _CACHE_SIZE = 4
@@ -92,9 +92,7 @@ def build(task: Task) -> tuple[gym.Env, Policy]:
     if key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key]
-    import nocgym  # noqa: F401  (registers the envs in a fresh worker)
-
-    env = gym.make(task.env_id, profile=task.profile)
+    env = task.policy.make_env(task.env_id, task.profile)
     policy = task.policy.build(env, task.env_id)
     _CACHE[key] = (env, policy)
     while len(_CACHE) > _CACHE_SIZE:
@@ -252,6 +250,7 @@ def run_task(task: Task) -> dict[str, Any]:
         "env_id": task.env_id,
         "profile": task.profile,
         "policy": identity,
+        "env_kwargs": dict(task.policy.env_kwargs),
         "latency": task.latency,
         "seed": task.seed,
         "episode": task.episode,

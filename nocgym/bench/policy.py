@@ -165,6 +165,8 @@ class PolicySpec:
     skip_missing: for ``sb3``, leave out the envs that have no file at ``path`` (a
         policy trained only for some envs) instead of refusing the suite.
     envs: the env ids this row applies to (empty: all of the suite's).
+    env_kwargs: keyword arguments of ``gym.make`` for this row's episodes, such as
+        ``{"action_mode": "pd_ff"}`` (not ``profile``: the suite's profiles set it).
     """
 
     name: str
@@ -177,9 +179,16 @@ class PolicySpec:
     trust_pickle: bool = False
     skip_missing: bool = False
     envs: tuple[str, ...] = ()
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         where = f"policy {self.name!r}"
+        if not isinstance(self.env_kwargs, dict) or not all(
+            isinstance(k, str) for k in self.env_kwargs
+        ):
+            raise ValueError(f"{where}: env_kwargs must be a dict with str keys")
+        if "profile" in self.env_kwargs:
+            raise ValueError(f"{where}: env_kwargs must not set profile: the suite's profiles do")
         if self.kind not in KINDS:
             raise ValueError(f"{where}: unknown kind {self.kind!r}; use one of {KINDS}")
         if self.kind == "class" and not self.target:
@@ -196,6 +205,18 @@ class PolicySpec:
         if self.envs and env_id not in self.envs:
             return False
         return not (self.skip_missing and not self.file_for(env_id).is_file())
+
+    def make_env(self, env_id: str, profile: str) -> gym.Env:
+        """``gym.make(env_id, profile=profile, **env_kwargs)``; ``ValueError`` if refused."""
+        import nocgym  # noqa: F401  (registers the envs in a fresh worker)
+
+        try:
+            return gym.make(env_id, profile=profile, **self.env_kwargs)
+        except (TypeError, ValueError) as e:  # an unknown or refused keyword of the env
+            options = f" with env_kwargs {self.env_kwargs}" if self.env_kwargs else ""
+            raise ValueError(
+                f"{env_id} with profile {profile!r}{options}: {type(e).__name__}: {e}"
+            ) from None
 
     def file_for(self, env_id: str) -> Path:
         assert self.path is not None

@@ -5,6 +5,11 @@ for appending, then ``fsync``-ed, so a record is either in the file whole or not
 A run killed in the middle of a write can leave a torn last line without its newline;
 the next run that opens the file cuts it off before appending. One run at a time may
 write a file (an exclusive lock); a second one is refused with a clear error.
+
+Reading checks every record (``check_record``): a line that is not a whole episode
+record (``{}``, a record with only its key fields, a field of the wrong type) is refused
+with a ``ValueError`` naming the file and the line, so that it is neither counted as a
+recorded episode by a resumed run nor read as one by the leaderboard.
 """
 
 from __future__ import annotations
@@ -19,6 +24,75 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+SCHEMA = 1  # the record format that this version writes and reads
+_NUMBER = (int, float)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, _NUMBER) and not isinstance(v, bool)
+
+
+# Field -> (what it must be, check). ``return`` is None when it was not finite.
+_FIELDS: dict[str, tuple[str, Any]] = {
+    "schema": (f"an integer <= {SCHEMA}", lambda v: _is_int(v) and 1 <= v <= SCHEMA),
+    "suite": ("a string", lambda v: isinstance(v, str)),
+    "env_id": ("a non-empty string", lambda v: isinstance(v, str) and bool(v)),
+    "profile": ("a non-empty string", lambda v: isinstance(v, str) and bool(v)),
+    "policy": (
+        "a table with a non-empty string name",
+        lambda v: isinstance(v, dict) and isinstance(v.get("name"), str) and bool(v["name"]),
+    ),
+    "latency": (
+        "'none', 'measured' or seconds >= 0",
+        lambda v: v in ("none", "measured") or (_is_number(v) and math.isfinite(v) and v >= 0),
+    ),
+    "seed": ("an integer >= 0", lambda v: _is_int(v) and v >= 0),
+    "episode": ("an integer >= 0", lambda v: _is_int(v) and v >= 0),
+    "steps": ("an integer >= 0", lambda v: _is_int(v) and v >= 0),
+    "return": ("a number or null", lambda v: v is None or _is_number(v)),
+    "is_success": ("true or false", lambda v: isinstance(v, bool)),
+    "failure": ("a string", lambda v: isinstance(v, str)),
+    "error": ("a string or null", lambda v: v is None or isinstance(v, str)),
+    "outcome": ("a table", lambda v: isinstance(v, dict)),
+    "measured": ("a table", lambda v: isinstance(v, dict)),
+}
+# Fields a record may lack (records of older versions), checked when present.
+_OPTIONAL: dict[str, tuple[str, Any]] = {
+    "env_kwargs": (
+        "a table with string keys",
+        lambda v: isinstance(v, dict) and all(isinstance(k, str) for k in v),
+    ),
+    "versions": ("a table", lambda v: isinstance(v, dict)),
+    "hardware": (
+        "a table with string profile and sha256",
+        lambda v: isinstance(v, dict)
+        and isinstance(v.get("profile"), str)
+        and isinstance(v.get("sha256"), str),
+    ),
+    "lag": ("a table or null", lambda v: v is None or isinstance(v, dict)),
+}
+
+
+def check_record(record: Any, where: str) -> dict[str, Any]:
+    """``record`` if it is a whole episode record; else ``ValueError`` naming ``where``."""
+    if not isinstance(record, dict):
+        raise ValueError(f"{where}: a record must be a JSON object, got {type(record).__name__}")
+    missing = [k for k in _FIELDS if k not in record]
+    if missing:
+        raise ValueError(
+            f"{where}: not a whole episode record (missing {', '.join(missing)}); "
+            "remove the line, or the file if it is not a records file"
+        )
+    for table in (_FIELDS, _OPTIONAL):
+        for key, (what, ok) in table.items():
+            if key in record and not ok(record[key]):
+                raise ValueError(f"{where}: {key} must be {what}, got {record[key]!r}")
+    return record
 
 
 def jsonable(value: Any) -> Any:
@@ -39,7 +113,11 @@ def jsonable(value: Any) -> Any:
 
 
 def read_records(path: str | Path) -> list[dict[str, Any]]:
-    """Every complete record of ``path`` (a torn last line is not a record)."""
+    """Every complete record of ``path`` (a torn last line is not a record).
+
+    Raises ``ValueError`` naming the file and line of a line that is not JSON or not a
+    whole episode record (``check_record``).
+    """
     path = Path(path)
     if not path.exists():
         return []
@@ -50,9 +128,10 @@ def read_records(path: str | Path) -> list[dict[str, Any]]:
         if not line.strip():
             continue
         try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError as e:
+            record = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise ValueError(f"{path}, line {number}: not a JSON record ({e})") from None
+        out.append(check_record(record, f"{path}, line {number}"))
     return out
 
 

@@ -8,24 +8,37 @@ command again) runs exactly the missing ones. Every episode's result depends onl
 its task, so the records do not depend on the backend, the number of workers or the
 order in which episodes finish; only the ``measured`` part of a record (compute and wall
 times, the worker) does.
+
+Stopping: SIGINT (Ctrl-C) and SIGTERM stop a run cleanly. The driver stops taking
+results, ends its workers (SIGTERM, then SIGKILL after two seconds) and raises
+``Interrupted``; a record being appended when the signal comes is finished first, so
+the records file holds whole records only and the same command resumes it. Workers
+ignore SIGINT (a terminal sends it to the whole process group; the driver decides) and,
+on Linux, get SIGTERM when the driver dies, so that not even a SIGKILL of the driver
+leaves them running.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable, Iterator
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 from tqdm import tqdm
 
 from nocgym.bench.episode import run_task
 from nocgym.bench.records import RecordStore
-from nocgym.bench.suite import Suite, Task, record_key
+from nocgym.bench.suite import Suite, Task, env_options, record_key
 
 BACKENDS = ("local", "ray")
 
@@ -42,39 +55,122 @@ class RunSummary:
     errors: int
 
 
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by SIGINT or SIGTERM. Every finished episode is in the records file;
+    ``summary`` says how many (``ran``: recorded by this run before it stopped)."""
+
+    def __init__(self, signum: int, summary: RunSummary | None = None) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum, self.summary = signum, summary
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's code for a process ended by the signal: 130 SIGINT, 143 SIGTERM."""
+        return 128 + self.signum
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class _Stop:
+    """SIGINT and SIGTERM as one ``Interrupted``, raised at once or, inside ``deferred()``
+    (appending a record), right after it; later signals while stopping are ignored."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.raised = self.deferring = False
+
+    def handler(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            return  # already stopping: let the cleanup finish
+        self.signum = signum
+        if not self.deferring:
+            self.raised = True
+            raise Interrupted(signum)
+
+    @contextlib.contextmanager
+    def deferred(self) -> Iterator[None]:
+        self.deferring = True
+        try:
+            yield
+        finally:
+            self.deferring = False
+        if self.signum is not None and not self.raised:
+            self.raised = True
+            raise Interrupted(self.signum)
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[_Stop]:
+        """The handlers, for the duration (only the main thread can have them)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        old = {s: signal.signal(s, self.handler) for s in STOP_SIGNALS}
+        try:
+            yield self
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+
+def _worker_init(driver: int) -> None:
+    """Runs first in every pool worker: leave SIGINT to the driver, die with it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != driver:  # the driver died before prctl took effect
+        os._exit(1)
+
+
+def _end_workers(pool: ProcessPoolExecutor) -> None:
+    """Ends ``pool`` now: pending episodes cancelled, workers terminated, then killed."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # no public handle <3.14
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        with contextlib.suppress(OSError, ValueError):
+            proc.terminate()
+    for proc in procs:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
+            proc.join(timeout=2.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=1.0)
+    pool.shutdown(wait=True)  # joins the executor's own thread, which sees the workers gone
+
+
 def identity_fields(identity: dict[str, Any]) -> dict[str, Any]:
     """The parts of a policy identity that must match for records to be comparable."""
-    return {k: identity.get(k) for k in ("kind", "class", "kwargs", "sha256", "estimator")}
+    keys = ("kind", "class", "kwargs", "sha256", "estimator", "estimator_kwargs")
+    return {k: identity.get(k) for k in keys}
 
 
 def preflight(suite: Suite) -> dict[tuple[str, str], dict[str, Any]]:
-    """Builds every env (each profile) and every policy (each env) once, before any episode.
+    """Builds every env (each profile, each row's env options) and every policy once,
+    before any episode.
 
     Raises ``ValueError`` naming the env, profile or policy that cannot be built: an
-    unknown profile, a missing or unloadable policy file, a class that does not import.
-    Returns the policy identity per (env id, policy name).
+    unknown profile or env option, a missing or unloadable policy file, a class that
+    does not import. Returns the policy identity per (env id, policy name).
     """
-    import nocgym  # noqa: F401
-
     identities = {}
     for env_id in suite.envs:
-        envs = {}
-        for profile in suite.profiles:
-            try:
-                envs[profile] = gym.make(env_id, profile=profile)
-            except ValueError as e:
-                raise ValueError(f"{env_id} with profile {profile!r}: {e}") from None
-        env = envs[suite.profiles[0]]
-        for spec in suite.policies:
-            if not spec.applies_to(env_id):
-                continue
+        specs = [s for s in suite.policies if s.applies_to(env_id)]
+        for spec in {env_options(s.env_kwargs): s for s in specs}.values():
+            for profile in suite.profiles[1:]:  # the first one is built for every policy below
+                spec.make_env(env_id, profile).close()
+        for spec in specs:
+            env = spec.make_env(env_id, suite.profiles[0])
             try:
                 policy = spec.build(env, env_id)
             except ValueError as e:
                 raise ValueError(f"policy {spec.name!r} on {env_id}: {e}") from None
+            finally:
+                env.close()
             identities[(env_id, spec.name)] = policy.identity
-        for e in envs.values():
-            e.close()
     return identities
 
 
@@ -85,7 +181,10 @@ def _local(tasks: list[Task], workers: int) -> Iterator[dict[str, Any]]:
         return
     # spawn: a fresh interpreter per worker, safe with torch and MuJoCo already loaded here
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+    )
+    try:
         queue = iter(tasks)
         pending = set()
         for task in queue:  # keep every worker busy, a few tasks ahead, not all at once
@@ -99,6 +198,10 @@ def _local(tasks: list[Task], workers: int) -> Iterator[dict[str, Any]]:
                 nxt = next(queue, None)
                 if nxt is not None:
                     pending.add(pool.submit(run_task, nxt))
+    except BaseException:  # a signal, a closed generator, a dead worker: end them all now
+        _end_workers(pool)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _ray(tasks: list[Task], workers: int, address: str | None) -> Iterator[dict[str, Any]]:
@@ -118,6 +221,7 @@ def _ray(tasks: list[Task], workers: int, address: str | None) -> Iterator[dict[
         else:
             ray.init(address=address, log_to_driver=False, configure_logging=False)
     remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
+    pending = []
     try:
         queue = iter(tasks)
         limit = 4 * max(1, int(ray.cluster_resources().get("CPU", workers)))
@@ -129,6 +233,9 @@ def _ray(tasks: list[Task], workers: int, address: str | None) -> Iterator[dict[
             if nxt is not None:
                 pending.append(remote.remote(nxt))
     finally:
+        for ref in pending:  # stopped early: end the episodes still running
+            with contextlib.suppress(Exception):
+                ray.cancel(ref, force=True)
         if started_here:
             ray.shutdown()
 
@@ -147,55 +254,71 @@ def run_suite(
 
     Everything is checked before the first episode: the suite's envs, profiles and
     policies build, and the records already in the file were made by the same policies
-    (same file hash or class), so that a resumed run never mixes two of them.
+    (same file hash or class), so that a resumed run never mixes two of them. SIGINT and
+    SIGTERM (in the main thread) raise ``Interrupted`` once the workers are ended, with
+    the records file holding every episode finished until then.
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; use one of {BACKENDS}")
     workers = workers or min(len(os.sched_getaffinity(0)), 8)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    identities = preflight(suite)
-    tasks = suite.tasks()
-    store = RecordStore(records)
-    with store.open():
-        done = {}
-        for r in store.load():
-            done[record_key(r)] = r
-        wanted = {t.key for t in tasks}
-        for key, r in done.items():
-            if key not in wanted:
-                continue
-            now = identities.get((r["env_id"], r["policy"]["name"]))
-            if now is not None and identity_fields(now) != identity_fields(r["policy"]):
-                raise ValueError(
-                    f"{store.path} holds episodes of policy {r['policy']['name']!r} on "
-                    f"{r['env_id']} made with {identity_fields(r['policy'])}, but the suite "
-                    f"now builds {identity_fields(now)}; write to a new records file"
-                )
-        todo = [t for t in tasks if t.key not in done]
-        failed = errors = 0
-        runs: Iterable[dict[str, Any]] = (
-            _local(todo, workers) if backend == "local" else _ray(todo, workers, address)
-        )
-        bar = tqdm(
-            total=len(tasks),
-            initial=len(tasks) - len(todo),
-            unit="episode",
-            desc=suite.name,
-            disable=not progress,
-            smoothing=0.1,
-        )
-        with bar:
-            for record in runs:
-                store.append(record)
-                failed += not record["is_success"]
-                errors += record["error"] is not None
-                if on_record is not None:
-                    on_record(record)
-                bar.update()
-                if record["error"] is not None:
-                    bar.write(
-                        f"{record['env_id']} {record['policy']['name']} seed "
-                        f"{record['seed']}: {record['error']}"
+    with _Stop().installed() as stop:
+        identities = preflight(suite)
+        tasks = suite.tasks()
+        store = RecordStore(records)
+        with store.open():
+            done = {}
+            for r in store.load():
+                done[record_key(r)] = r
+            wanted = {t.key for t in tasks}
+            for key, r in done.items():
+                if key not in wanted:
+                    continue
+                now = identities.get((r["env_id"], r["policy"]["name"]))
+                if now is not None and identity_fields(now) != identity_fields(r["policy"]):
+                    raise ValueError(
+                        f"{store.path} holds episodes of policy {r['policy']['name']!r} on "
+                        f"{r['env_id']} made with {identity_fields(r['policy'])}, but the suite "
+                        f"now builds {identity_fields(now)}; write to a new records file"
                     )
-    return RunSummary(Path(records), len(tasks), len(tasks) - len(todo), len(todo), failed, errors)
+            todo = [t for t in tasks if t.key not in done]
+            summary = RunSummary(Path(records), len(tasks), len(tasks) - len(todo), 0, 0, 0)
+            runs: Iterator[dict[str, Any]] = (
+                _local(todo, workers) if backend == "local" else _ray(todo, workers, address)
+            )
+            bar = tqdm(
+                total=len(tasks),
+                initial=len(tasks) - len(todo),
+                unit="episode",
+                desc=suite.name,
+                disable=not progress,
+                smoothing=0.1,
+            )
+            try:
+                with bar, contextlib.closing(runs):  # closing ends the workers on any exit
+                    for record in runs:
+                        with stop.deferred():  # a signal now waits for the record to be whole
+                            store.append(record)
+                            summary = replace(
+                                summary,
+                                ran=summary.ran + 1,
+                                failed=summary.failed + (not record["is_success"]),
+                                errors=summary.errors + (record["error"] is not None),
+                            )
+                        if on_record is not None:
+                            on_record(record)
+                        bar.update()
+                        if record["error"] is not None:
+                            bar.write(
+                                f"{record['env_id']} {record['policy']['name']} seed "
+                                f"{record['seed']}: {record['error']}"
+                            )
+            except Interrupted as e:
+                e.summary = summary
+                raise
+            except BrokenProcessPool:
+                if stop.signum is None:  # a worker died by itself (out of memory, a crash)
+                    raise
+                raise Interrupted(stop.signum, summary) from None  # the signal reached it too
+    return summary

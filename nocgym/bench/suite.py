@@ -19,6 +19,19 @@ A suite is a TOML file::
     kind = "sb3"
     path = "leaderboards/policies/ppo/{env}.zip"
 
+    [[policies]]
+    name = "mpc"
+    kind = "class"
+    target = "nocgym.controllers.mpc:MPCPolicy"
+    envs = ["quadruped"]
+    env_kwargs = { action_mode = "pd_ff" }   # gym.make options of this row's episodes
+
+The name labels the records and names the default records file, so it is a plain file
+name: letters, digits, ``.``, ``_`` and ``-``, starting with a letter or digit. A
+policy's ``env_kwargs`` are keyword arguments of ``gym.make`` for its episodes (the
+profile comes from ``profiles``); they are part of the row: recorded in every record
+and shown beside the policy's name on the leaderboard.
+
 Episode 0 of seed ``s`` resets the env (and the policy) with seed ``s``; a later
 episode ``e`` with a seed drawn from ``SeedSequence((s, e))``, so every episode can run
 on its own, anywhere, and be rerun bit for bit.
@@ -26,8 +39,11 @@ on its own, anywhere, and be rerun bit for bit.
 
 from __future__ import annotations
 
+import json
+import math
+import re
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +63,10 @@ SUITE_KEYS = {
     "latency",
     "policies",
 }
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+MAX_SEED = 2**32 - 1  # what every random generator the envs use accepts
+MAX_EPISODES = 1_000_000  # episodes in one suite: the task list stays small in memory
+MAX_LATENCY = 10.0  # seconds of compute time: longer than any episode's control period
 
 
 @dataclass(frozen=True)
@@ -65,7 +85,13 @@ class Task:
     def key(self) -> tuple:
         """What makes two records the same episode."""
         return key_of(
-            self.env_id, self.profile, self.policy.name, self.latency, self.seed, self.episode
+            self.env_id,
+            self.profile,
+            self.policy.name,
+            self.latency,
+            self.seed,
+            self.episode,
+            self.policy.env_kwargs,
         )
 
     @property
@@ -75,8 +101,21 @@ class Task:
         return int(np.random.SeedSequence((self.seed, self.episode)).generate_state(1)[0])
 
 
-def key_of(env_id: str, profile: str, policy: str, latency: Any, seed: int, episode: int) -> tuple:
-    return (env_id, profile, policy, str(latency), int(seed), int(episode))
+def env_options(env_kwargs: dict[str, Any] | None) -> str:
+    """The env options of a row as one canonical string (``""`` for the env's defaults)."""
+    return json.dumps(env_kwargs, sort_keys=True) if env_kwargs else ""
+
+
+def key_of(
+    env_id: str,
+    profile: str,
+    policy: str,
+    latency: Any,
+    seed: int,
+    episode: int,
+    env_kwargs: dict[str, Any] | None = None,
+) -> tuple:
+    return (env_id, profile, policy, str(latency), int(seed), int(episode), env_options(env_kwargs))
 
 
 def record_key(record: dict[str, Any]) -> tuple:
@@ -87,6 +126,7 @@ def record_key(record: dict[str, Any]) -> tuple:
         record["latency"],
         record["seed"],
         record["episode"],
+        record.get("env_kwargs"),
     )
 
 
@@ -103,6 +143,13 @@ class Suite:
     policies: tuple[PolicySpec, ...]
     description: str = ""
     source: str = ""
+
+    def trusting_pickles(self) -> Suite:
+        """This suite with ``trust_pickle`` set on every ``sb3`` policy."""
+        specs = tuple(
+            replace(p, trust_pickle=True) if p.kind == "sb3" else p for p in self.policies
+        )
+        return replace(self, policies=specs)
 
     def tasks(self) -> list[Task]:
         """Every episode of the suite, in a fixed order."""
@@ -155,9 +202,30 @@ def _env_ids(names: Any, where: str) -> tuple[str, ...]:
 def _latency(value: Any, where: str) -> str | float:
     if value in ("none", "measured"):
         return value
-    if isinstance(value, int | float) and not isinstance(value, bool) and value >= 0:
+    if (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and 0 <= value <= MAX_LATENCY
+    ):
         return float(value)
-    raise _fail(where, f"latency must be 'none', 'measured' or seconds >= 0, got {value!r}")
+    raise _fail(
+        where,
+        f"latency must be 'none', 'measured' or seconds in [0, {MAX_LATENCY:g}], got {value!r}",
+    )
+
+
+def _env_kwargs(value: Any, where: str) -> dict[str, Any]:
+    if not isinstance(value, dict) or not all(isinstance(k, str) and k for k in value):
+        raise _fail(where, f"env_kwargs must be a table with string keys, got {value!r}")
+    if "profile" in value:
+        raise _fail(where, "env_kwargs must not set profile: the suite's profiles do")
+    try:
+        json.dumps(value, allow_nan=False)
+    except (TypeError, ValueError):
+        message = f"env_kwargs must hold TOML values (finite numbers), got {value!r}"
+        raise _fail(where, message) from None
+    return dict(value)
 
 
 def _policy(table: Any, where: str, index: int) -> PolicySpec:
@@ -174,6 +242,10 @@ def _policy(table: Any, where: str, index: int) -> PolicySpec:
     for key in ("kwargs", "estimator_kwargs"):
         if not isinstance(kw.get(key, {}), dict):
             raise _fail(where, f"policies[{index}].{key} must be a table")
+    if kw.get("estimator_kwargs") and not kw.get("estimator"):
+        raise _fail(where, f"policies[{index}]: estimator_kwargs without an estimator")
+    if "env_kwargs" in kw:
+        kw["env_kwargs"] = _env_kwargs(kw["env_kwargs"], f"{where}: policies[{index}]")
     if "envs" in kw:
         kw["envs"] = _env_ids(kw["envs"], where)
     for key in ("trust_pickle", "skip_missing"):
@@ -194,8 +266,15 @@ def parse_suite(table: dict[str, Any], where: str = "<table>") -> Suite:
         if key not in table:
             raise _fail(where, f"missing key {key!r}")
     name = table["name"]
-    if not isinstance(name, str) or not name:
-        raise _fail(where, f"name must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise _fail(
+            where,
+            f"name must be a file name of letters, digits, '.', '_' and '-' (at most 100, "
+            f"starting with a letter or digit; it names the records file), got {name!r}",
+        )
+    description = table.get("description", "")
+    if not isinstance(description, str):
+        raise _fail(where, f"description must be a string, got {description!r}")
     profiles = table["profiles"]
     if isinstance(profiles, str):
         profiles = [profiles]
@@ -205,24 +284,40 @@ def parse_suite(table: dict[str, Any], where: str = "<table>") -> Suite:
         or not all(isinstance(p, str) for p in profiles)
     ):
         raise _fail(where, f"profiles must be a list of preset names, got {profiles!r}")
+    if len(set(profiles)) != len(profiles):
+        raise _fail(where, f"profiles {profiles} repeat a profile")
     seeds = table["seeds"]
-    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 1:
+    if isinstance(seeds, int) and not isinstance(seeds, bool) and 1 <= seeds <= MAX_EPISODES:
         seeds = list(range(seeds))
     if (
         not isinstance(seeds, list)
         or not seeds
-        or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+        or not all(
+            isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= MAX_SEED for s in seeds
+        )
     ):
-        raise _fail(where, f"seeds must be a count >= 1 or a list of seeds >= 0, got {seeds!r}")
+        raise _fail(
+            where,
+            f"seeds must be a count in [1, {MAX_EPISODES}] or a list of seeds in "
+            f"[0, {MAX_SEED}], got {seeds!r}",
+        )
     if len(set(seeds)) != len(seeds):
         raise _fail(where, f"seeds {seeds} repeat a seed")
     episodes = table.get("episodes", 1)
-    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
-        raise _fail(where, f"episodes must be an integer >= 1, got {episodes!r}")
+    if (
+        not isinstance(episodes, int)
+        or isinstance(episodes, bool)
+        or not 1 <= episodes <= MAX_EPISODES
+    ):
+        raise _fail(where, f"episodes must be an integer in [1, {MAX_EPISODES}], got {episodes!r}")
     latency = table.get("latency", "none")
     latencies = tuple(
         _latency(v, where) for v in (latency if isinstance(latency, list) else [latency])
     )
+    if not latencies:
+        raise _fail(where, "latency must not be an empty list")
+    if len({str(v) for v in latencies}) != len(latencies):
+        raise _fail(where, f"latency {list(latencies)} repeats a mode")
     policies = table["policies"]
     if not isinstance(policies, list) or not policies:
         raise _fail(where, "policies must be a non-empty array of [[policies]] tables")
@@ -237,6 +332,12 @@ def parse_suite(table: dict[str, Any], where: str = "<table>") -> Suite:
         envs = tuple(e for e in envs if e not in left_out)
         if not envs:
             raise _fail(where, "exclude leaves no env")
+    per_env = len(profiles) * len(latencies) * len(seeds) * episodes
+    total = per_env * sum(1 for e in envs for p in specs if not p.envs or e in p.envs)
+    if total == 0:
+        raise _fail(where, "no policy applies to any of the suite's envs")
+    if total > MAX_EPISODES:
+        raise _fail(where, f"{total:,} episodes; a suite holds at most {MAX_EPISODES:,}")
     return Suite(
         name=name,
         envs=envs,
@@ -245,7 +346,7 @@ def parse_suite(table: dict[str, Any], where: str = "<table>") -> Suite:
         episodes=episodes,
         latencies=latencies,
         policies=specs,
-        description=str(table.get("description", "")),
+        description=description,
         source=where,
     )
 
