@@ -199,8 +199,11 @@ class JointEnv(RobotEnv):
     ) -> None:
         if not (0 < step_size < TRAVEL):
             raise ValueError(f"step_size must be in (0, {TRAVEL}) m, got {step_size!r}")
-        if not step_interval > 0:
-            raise ValueError(f"step_interval must be > 0 s, got {step_interval!r}")
+        if not step_interval >= 1.0 / CONTROL_HZ:
+            raise ValueError(
+                f"step_interval must be at least one control step ({1 / CONTROL_HZ} s), "
+                f"got {step_interval!r}"
+            )
         kp, kd = pd_gains
         self.step_size, self.step_interval = step_size, step_interval
         self.tracking_weight, self.effort_weight = tracking_weight, effort_weight

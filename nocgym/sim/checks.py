@@ -19,14 +19,16 @@ from typing import Any
 
 MAX_DELAY = 1.0  # s: any delay line (setpoint, actuator, sensor)
 MAX_MAGNITUDE = 1e6  # largest number any env argument may be, in its own unit
+MIN_MAGNITUDE = 1e-9  # smallest non-zero size of one
 MIN_PUSH_INTERVAL = 0.01  # s between push starts
 SENSOR_RATES = (0.1, 1e5)  # Hz
 MAX_BANDWIDTH = 1e5  # rad/s: actuator natural frequencies
 MAX_TIME_CONSTANT = 100.0  # s
-# Env arguments with these name endings are weights, gains, tolerances or offsets: >= 0.
+# Env arguments named so are weights, gains, tolerances, offsets or largest values: >= 0.
 NONNEGATIVE_SUFFIXES = (
     "_weight", "_penalty", "_bonus", "_gains", "_kp", "_kd", "_offset", "_tolerance", "_rms",
 )  # fmt: skip
+NONNEGATIVE_PREFIXES = ("max_",)
 
 
 def real(
@@ -85,22 +87,30 @@ def _numbers(value: Any) -> list[Any]:
 def check_arguments(owner: str, arguments: dict[str, Any]) -> None:
     """The common rules for an env's constructor arguments.
 
-    Every number (alone, or in a tuple or list) must be finite and within
-    ``MAX_MAGNITUDE``; weights, gains, penalties, tolerances and offsets (by their name
-    endings) must be >= 0. Arguments with their own meaning (profiles, layouts) are left
-    to their own checks.
+    Every number (alone, or in a tuple or list) must be finite, within
+    ``MAX_MAGNITUDE``, and zero or at least ``MIN_MAGNITUDE`` in size (subnormal sizes,
+    times or steps only ever overflow what divides by them); weights, gains, penalties,
+    tolerances, offsets and maxima (by their names) must be >= 0. Arguments with their
+    own meaning (profiles, layouts) are left to their own checks.
     """
     for name, value in arguments.items():
         if name in ("self", "profile") or name.startswith("_"):
             continue
-        nonneg = name.endswith(NONNEGATIVE_SUFFIXES)
+        nonneg = name.endswith(NONNEGATIVE_SUFFIXES) or name.startswith(NONNEGATIVE_PREFIXES)
         for v in _numbers(value):
-            real(
-                v,
-                f"{owner}: {name}",
-                0.0 if nonneg else -MAX_MAGNITUDE,
-                MAX_MAGNITUDE,
-            )
+            what = f"{owner}: {name}"
+            x = real(v, what, 0.0 if nonneg else -MAX_MAGNITUDE, MAX_MAGNITUDE)
+            if x != 0 and abs(x) < MIN_MAGNITUDE:
+                raise ValueError(f"{what} must be 0 or at least {MIN_MAGNITUDE:g}, got {v!r}")
+
+
+def _plain(value: Any) -> Any:
+    """-0.0 as 0.0 (in tuples and lists too): ``uniform(-x, x)`` refuses a -0.0 range."""
+    if isinstance(value, float):
+        return value + 0.0
+    if isinstance(value, tuple | list):
+        return type(value)(_plain(v) for v in value)
+    return value
 
 
 def checked_init(init: Callable[..., None]) -> Callable[..., None]:
@@ -115,7 +125,9 @@ def checked_init(init: Callable[..., None]) -> Callable[..., None]:
         except TypeError as e:
             raise TypeError(f"{owner}: {e}") from None
         check_arguments(owner, {k: v for k, v in bound.arguments.items() if k != "kwargs"})
-        init(self, *args, **kwargs)
+        for k, v in bound.arguments.items():
+            bound.arguments[k] = _plain(v) if k != "self" else v
+        init(*bound.args, **bound.kwargs)
 
     wrapper.__checked__ = True  # type: ignore[attr-defined]
     return wrapper
