@@ -4,6 +4,7 @@ import json
 import re
 import shutil
 import subprocess
+from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,19 @@ CHROMIUM = next(
     (c for c in ("chromium-headless-shell", "chromium", "chromium-browser") if shutil.which(c)),
     None,
 )
+
+
+NOTES = """What the numbers are:
+
+- **Machine.** A shared 2-core machine; see `nocgym bench --help`
+  and the [suite format](../nocgym/bench/suite.py).
+- **Budgets.** *Three* minutes per env.
+
+In order:
+
+1. first
+2. second
+"""
 
 
 @pytest.fixture(scope="module")
@@ -41,6 +55,8 @@ def board(tmp_path_factory):
             }
         )
     )
+    (root / "out").mkdir()
+    (root / "out" / "NOTES.md").write_text(NOTES)
     assert (
         main(
             [
@@ -72,6 +88,11 @@ def test_one_command_writes_tables_and_figures_from_the_records(board):
     assert "[Joint-v0](envs/Joint-v0.md)" in md
     page = (board / "index.html").read_text()
     assert page.count("<table class='sortable'") == 3  # overall + one per env
+    notes = page.split("<h2>Notes</h2>")[1].split("<h2")[0]
+    assert "**" not in notes and "](" not in notes and "`" not in notes
+    assert "<li><strong>Machine.</strong> A shared 2-core machine; see <code>nocgym bench" in notes
+    assert '<a href="../nocgym/bench/suite.py">suite format</a>' in notes
+    assert "<em>Three</em>" in notes and "<ol><li>first</li><li>second</li></ol>" in notes
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="needs chromium-headless-shell or chromium")
@@ -140,3 +161,105 @@ def test_the_published_leaderboard_is_what_the_committed_records_give(tmp_path, 
         assert (tmp_path / name).read_text() == (PUBLISHED / name).read_text(), (
             f"leaderboards/{name} is out of date: run `nocgym leaderboard`"
         )
+
+
+class _Structure(HTMLParser):
+    """Tags and whitespace-normalized text of an HTML fragment, to compare two renderings."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.events: list[tuple] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.events.append(("start", tag, tuple(sorted(attrs))))
+
+    def handle_endtag(self, tag):
+        self.events.append(("end", tag))
+
+    def handle_data(self, data):
+        text = " ".join(data.split())
+        if not text:
+            return
+        if self.events and self.events[-1][0] == "text":  # one run of text, however split
+            self.events[-1] = ("text", f"{self.events[-1][1]} {text}")
+        else:
+            self.events.append(("text", text))
+
+
+def structure(fragment: str) -> list[tuple]:
+    parser = _Structure()
+    parser.feed(fragment)
+    return parser.events
+
+
+MARKDOWN_CASES = [
+    NOTES,
+    "A paragraph with **bold**, __bold too__, *em*, _em too_ and `a*b*c` code.",
+    "Links: [local](envs/Joint-v0.md), [web](https://example.org/a_b?x=1&y=2), [frag](#top).",
+    "- one item\n  that goes on\n- **two** with `code`\n- three: 3 * 4 = 12",
+    "Snake_case_words stay as they are, 2*3*4 does not; < & > and 'quotes' are text.",
+    "### A heading",
+    "1. first\n2. second **bold**",
+]
+
+
+@pytest.mark.parametrize("text", MARKDOWN_CASES)
+def test_notes_render_as_the_markdown_package_renders_them(text):
+    markdown = pytest.importorskip("markdown")
+    from nocgym.bench.leaderboard import _notes_html
+
+    expected = markdown.markdown(text)
+    if text.startswith("###"):  # the page's own h2 "Notes" sits above: headings move down
+        expected = expected.replace("h3>", "h5>")
+    assert structure(_notes_html(text)) == structure(expected)
+
+
+def test_notes_never_carry_markup_or_scripts_from_the_text():
+    from nocgym.bench.leaderboard import _notes_html
+
+    page = _notes_html("<script>alert(1)</script> [x](javascript:alert) **<b>**")
+    assert "<script" not in page and "javascript:" not in page and "<b>" not in page
+    assert page == "<p>&lt;script&gt;alert(1)&lt;/script&gt; x <strong>&lt;b&gt;</strong></p>"
+
+
+def test_the_published_notes_render_without_raw_markdown():
+    from nocgym.bench.leaderboard import _notes_html
+
+    page = _notes_html((PUBLISHED / "NOTES.md").read_text())
+    assert "**" not in page and "<strong>" in page and "<li>" in page
+    assert "have none yet" not in page  # quadruped MPC exists (action_mode pd_ff)
+
+
+def test_every_text_of_the_figures_is_at_least_9_points_at_the_saved_dpi(board, monkeypatch):
+    """The legends and labels are readable at the size the pages show the figures."""
+    import matplotlib.text
+
+    from nocgym.bench import figures
+    from nocgym.bench.leaderboard import write_leaderboard
+
+    seen = []
+    save = figures._save
+
+    def inspect(fig, path):
+        fig.set_dpi(figures.DPI)
+        fig.canvas.draw()
+        texts = [
+            t
+            for t in fig.findobj(matplotlib.text.Text)
+            if t.get_visible() and t.get_text().strip()
+        ]
+        legends = [t for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+        seen.append((path.name, texts, legends))
+        return save(fig, path)
+
+    monkeypatch.setattr(figures, "_save", inspect)
+    write_leaderboard(board.parent / "records", board.parent / "again", board.parent / "training")
+    assert {name for name, _, _ in seen} >= {"Joint-v0.png", "learning_curves.png"}
+    assert figures.DPI >= 100
+    for name, texts, legends in seen:
+        assert legends, name
+        small = [(t.get_text(), t.get_fontsize()) for t in texts if t.get_fontsize() < 9]
+        assert not small, (name, small)
+        for t in legends:  # drawn at least 9 pt = 12.5 px high at 100 dpi
+            height = t.get_window_extent().height
+            assert height >= 9 / 72 * figures.DPI * 0.9, (name, t.get_text(), height)

@@ -16,18 +16,22 @@ from nocgym.bench.metrics import Row
 from nocgym.io import write_text_atomic
 
 MARKERS = {"nominal": "o", "ideal": "s", "harsh": "^"}
+DPI = 110
+FONT = 9.0  # points, the smallest text of a figure: 13.75 px at DPI, readable at 1:1
+# The pages show figures at their saved size (index.html: at most the page's width).
 
 
 def _save(fig, path: Path) -> Path:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
     plt.close(fig)
     return write_text_atomic(path, buf.getvalue())
 
 
 def score_vs_compute(env_id: str, rows: list[Row], path: Path) -> Path:
     """Mean return (95 % CI) against the median compute time of ``act`` per step."""
-    fig, ax = plt.subplots(figsize=(8.4, 4.0))
+    # Tall enough for a legend of every row at FONT (about 0.22 in per entry).
+    fig, ax = plt.subplots(figsize=(9.6, max(4.0, 0.8 + 0.24 * len(rows))))
     colors: dict[str, str] = {}
     for row in rows:
         color = colors.setdefault(row.policy, f"C{len(colors) % 10}")
@@ -46,10 +50,11 @@ def score_vs_compute(env_id: str, rows: list[Row], path: Path) -> Path:
             label=f"{row.policy} ({row.profile}{lag}): {100 * row.success.value:.0f} % success",
         )
     ax.set_xscale("log")
-    ax.legend(fontsize=6.5, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
-    ax.set_xlabel("median compute time of act() per control step [us] (log)")
-    ax.set_ylabel("episode return (mean over seeds, 95 % CI)")
-    ax.set_title(f"{env_id}: score vs compute time", fontsize=9)
+    ax.legend(fontsize=FONT, loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+    ax.set_xlabel("median compute time of act() per control step [us] (log)", fontsize=FONT + 1)
+    ax.set_ylabel("episode return (mean over seeds, 95 % CI)", fontsize=FONT + 1)
+    ax.tick_params(labelsize=FONT)
+    ax.set_title(f"{env_id}: score vs compute time", fontsize=FONT + 2)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
@@ -67,7 +72,7 @@ def learning_curves(curves: Path, path: Path) -> Path | None:
     n = len(found)
     cols = min(4, n)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 3.0 * rows), squeeze=False)
     for ax, (env_id, algos) in zip(axes.flat, sorted(found.items()), strict=False):
         for algo, data in sorted(algos.items()):
             t, m = data["timesteps"], data["return_mean"]
@@ -79,13 +84,14 @@ def learning_curves(curves: Path, path: Path) -> Path | None:
                 [a + b for a, b in zip(m, s, strict=True)],
                 alpha=0.2,
             )
-        ax.set_title(env_id.split("/")[-1], fontsize=9)
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.set_ylabel("eval return", fontsize=8)
-        ax.tick_params(labelsize=7)
+        ax.set_title(env_id.split("/")[-1], fontsize=FONT + 1)
+        ax.set_xlabel("env steps", fontsize=FONT)
+        ax.set_ylabel("eval return", fontsize=FONT)
+        ax.tick_params(labelsize=FONT)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
-        ax.xaxis.get_offset_text().set_fontsize(7)
-        ax.legend(fontsize=7)
+        ax.xaxis.get_offset_text().set_fontsize(FONT)
+        ax.yaxis.get_offset_text().set_fontsize(FONT)
+        ax.legend(fontsize=FONT)
         ax.grid(True, alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)

@@ -344,26 +344,87 @@ def _markdown(rows, summary, refs, by_env, figures, curve_png, notes, ctx) -> st
     return "\n".join(lines) + "\n"
 
 
+_CODE = re.compile(r"(`+)(.+?)\1", re.S)
+_LINK = re.compile(r"\[([^\]]+)\]\(([^()\s]+)\)")
+_STRONG = re.compile(r"(\*\*|__)(?=\S)(.+?)(?<=\S)\1", re.S)
+_EM = re.compile(  # *a* also inside a word (2*3*4), _a_ only around words (snake_case)
+    r"(?<!\*)\*(?=[^\s*])(.+?)(?<=[^\s*])\*(?!\*)|(?<![_\w])_(?=[^\s_])(.+?)(?<=[^\s_])_(?![_\w])",
+    re.S,
+)
+
+
+def _safe_url(url: str) -> bool:
+    """A web or mail address, or a relative one: not ``javascript:`` and the like."""
+    if url.lower().startswith(("http://", "https://", "mailto:")):
+        return True
+    return ":" not in re.split(r"[/?#]", url, maxsplit=1)[0]
+
+
 def _inline(text: str) -> str:
-    """Escaped text with Markdown `code` spans as <code>."""
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    """Markdown inline text as HTML: `code`, [links](url), **strong**, *emphasis*.
+
+    Everything else is escaped. Code spans and link targets are set aside first, so that
+    what they hold is never read as emphasis; a link whose target is not a web, mail or
+    relative address (``javascript:``) is shown as its text only.
+    """
+    kept: list[str] = []
+
+    def keep(markup: str) -> str:
+        kept.append(markup)
+        return f"\x00{len(kept) - 1}\x00"
+
+    def link(m: re.Match) -> str:
+        label, url = m.group(1), m.group(2)
+        if not _safe_url(url):
+            return label
+        return keep(f"<a href=\"{html.escape(url, quote=True)}\">") + label + keep("</a>")
+
+    text = text.replace("\x00", "")
+    text = _CODE.sub(lambda m: keep(f"<code>{html.escape(m.group(2).strip())}</code>"), text)
+    text = html.escape(_LINK.sub(link, text), quote=False)
+    text = _STRONG.sub(r"<strong>\2</strong>", text)
+    text = _EM.sub(lambda m: f"<em>{m.group(1) or m.group(2)}</em>", text)
+    return re.sub("\x00(\\d+)\x00", lambda m: kept[int(m.group(1))], text)
+
+
+_ITEM = re.compile(r"( *)([-*+]|\d+[.)]) +(.*)")
 
 
 def _notes_html(notes: str) -> str:
-    """The notes' Markdown paragraphs and bullet lists as HTML (all that notes use)."""
+    """The notes' Markdown as HTML: paragraphs, ``#`` headings, bullet and numbered lists
+    (an item goes on over its indented lines), and the inline markup of ``_inline``."""
     out = []
-    for block in notes.split("\n\n"):
-        lines = block.strip().splitlines()
-        if lines and all(line.startswith(("- ", "  ")) for line in lines):
-            items = re.split(r"\n- ", "\n" + "\n".join(lines))[1:]
-            out.append(
-                "<ul>"
-                + "".join(f"<li>{_inline(' '.join(i.split()))}</li>" for i in items)
-                + "</ul>"
-            )
-        elif lines:
+    blocks = []
+    for block in re.split(r"\n\s*\n", notes.strip()):
+        lines = block.splitlines()
+        start = next((i for i, x in enumerate(lines) if i and _ITEM.fullmatch(x)), None)
+        if start is not None and not _ITEM.fullmatch(lines[0]):  # a list right after text
+            blocks += [lines[:start], lines[start:]]
+        else:
+            blocks.append(lines)
+    for lines in blocks:
+        if not lines:
+            continue
+        heading = re.fullmatch(r"(#{1,4}) +(.*?)#*", lines[0].strip())
+        if heading and len(lines) == 1:
+            level = min(len(heading.group(1)) + 2, 6)  # under the page's own h2 "Notes"
+            out.append(f"<h{level}>{_inline(heading.group(2).strip())}</h{level}>")
+            continue
+        first = _ITEM.fullmatch(lines[0])
+        if first:
+            tag = "ol" if first.group(2)[0].isdigit() else "ul"
+            items: list[list[str]] = []
+            for line in lines:
+                m = _ITEM.fullmatch(line)
+                if m and len(m.group(1)) <= len(first.group(1)):
+                    items.append([m.group(3)])
+                else:
+                    items[-1].append(line.strip())
+            body = "".join(f"<li>{_inline(' '.join(' '.join(i).split()))}</li>" for i in items)
+            out.append(f"<{tag}>{body}</{tag}>")
+        else:
             out.append(f"<p>{_inline(' '.join(' '.join(lines).split()))}</p>")
-    return "".join(out)
+    return "\n".join(out)
 
 
 def _html_table(table_id: str, cols: list[list[tuple[str, str, Any]]]) -> str:
@@ -418,7 +479,7 @@ th, td { border: 1px solid #ccc; padding: 3px 6px; text-align: left; vertical-al
 th { background: #eef; cursor: pointer; user-select: none; }
 th[data-dir=asc]::after { content: ' \\25B2'; } th[data-dir=desc]::after { content: ' \\25BC'; }
 tr:nth-child(even) td { background: #fafafa; }
-img { max-width: 640px; } code { background: #f3f3f3; padding: 0 3px; }
+img { max-width: 100%; } code { background: #f3f3f3; padding: 0 3px; }
 """
 
 

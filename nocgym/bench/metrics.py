@@ -1,8 +1,9 @@
 """Aggregates of episode records: per-seed means, bootstrap CIs, interquartile means.
 
-A leaderboard row is one (env, profile, policy, latency). Its statistics are taken over
-seeds: each seed's episodes are averaged first, so that a seed counts once whatever its
-number of episodes. Confidence intervals are 95 % bootstrap intervals
+A leaderboard row is one (env, profile, policy, latency), the policy with its env
+options (``env_kwargs``) when it ran with any: ``mpc [action_mode=pd_ff]``. Its
+statistics are taken over seeds: each seed's episodes are averaged first, so that a
+seed counts once whatever its number of episodes. Confidence intervals are 95 % bootstrap intervals
 (``scipy.stats.bootstrap``, BCa, percentile where BCa is undefined); the interquartile
 mean (IQM, the mean of the middle 50 %, as rliable recommends for few runs) is given for
 returns and for the normalized score across envs.
@@ -10,6 +11,7 @@ returns and for the normalized score across envs.
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from collections import Counter, defaultdict
@@ -71,6 +73,17 @@ def estimate(
     return Estimate(point, point, point, int(v.size))
 
 
+def policy_label(name: str, env_kwargs: dict[str, Any] | None) -> str:
+    """A row's policy column: the name, and the env options it ran with in brackets."""
+    if not env_kwargs:
+        return name
+
+    def text(v: Any) -> str:
+        return v if isinstance(v, str) else json.dumps(v)
+
+    return f"{name} [{', '.join(f'{k}={text(v)}' for k, v in sorted(env_kwargs.items()))}]"
+
+
 @dataclass
 class Row:
     """One leaderboard row: a policy on an env under a profile and latency mode."""
@@ -96,6 +109,7 @@ class Row:
     normalized: Estimate | None = None
     normalized_scores: list[float] = field(default_factory=list)
     solver: dict[str, Any] = field(default_factory=dict)  # an MPC's own solve statistics
+    env_kwargs: dict[str, Any] = field(default_factory=dict)  # gym.make options of the row
 
     @property
     def key(self) -> tuple[str, str, str, str]:
@@ -151,7 +165,8 @@ def aggregate(records: Iterable[dict[str, Any]]) -> list[Row]:
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     by_env: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for r in records:
-        groups[(r["env_id"], r["profile"], r["policy"]["name"], str(r["latency"]))].append(r)
+        label = policy_label(r["policy"]["name"], r.get("env_kwargs"))
+        groups[(r["env_id"], r["profile"], label, str(r["latency"]))].append(r)
         by_env[r["env_id"]].append(r)
     errors_of = {env: task_error_name(rs) for env, rs in by_env.items()}
     rows = []
@@ -184,6 +199,7 @@ def aggregate(records: Iterable[dict[str, Any]]) -> list[Row]:
                 errors=sum(r["error"] is not None for r in rs),
                 failures=dict(Counter(r["failure"] for r in rs if not r["is_success"])),
                 solver=_solver(rs),
+                env_kwargs=dict(rs[0].get("env_kwargs") or {}),
             )
         )
     _normalize(rows, groups)
