@@ -105,7 +105,7 @@ def bench(args: argparse.Namespace) -> int:
         )
         if not args.no_leaderboard:
             files = write_leaderboard(records.parent, args.out, curves=args.curves)
-    except (ValueError, RuntimeError) as e:
+    except (ValueError, RuntimeError, OSError) as e:  # OSError: an output path it cannot write
         print(f"nocgym bench: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:  # SIGINT, or SIGTERM during the run (Interrupted)
@@ -136,7 +136,7 @@ def leaderboard(args: argparse.Namespace) -> int:
 
     try:
         files = write_leaderboard(args.records, args.out, curves=args.curves)
-    except ValueError as e:
+    except (ValueError, OSError) as e:
         print(f"nocgym leaderboard: {e}", file=sys.stderr)
         return 2
     for f in files:

@@ -79,6 +79,12 @@ def test_a_line_that_is_not_a_whole_record_names_the_file_and_line(tmp_path, who
         ({"error": 3}, "error must be a string or null"),
         ({"env_kwargs": [1]}, "env_kwargs must be a table"),
         ({"hardware": {"profile": "nominal"}}, "hardware must be a table with string profile"),
+        ({"measured": {"compute_s": [1]}}, r"measured\.compute_s must be a table of numbers"),
+        ({"measured": {"compute_s": {"p50": "1"}}}, r"measured\.compute_s must be a table"),
+        ({"measured": {"lag": 3}}, r"measured\.lag must be a table of numbers"),
+        ({"measured": {"policy_stats": [1]}}, r"measured\.policy_stats must be a table"),
+        ({"lag": {"mean_physics_steps": "7"}}, "lag must be a table of numbers or null"),
+        ({"outcome": {"tracking_rmse": "0.1"}}, r"outcome\.tracking_rmse must be a number"),
     ],
 )
 def test_a_record_with_a_field_of_the_wrong_type_is_refused(tmp_path, whole, change, message):
@@ -201,3 +207,55 @@ def test_bench_names_the_suite_option_for_a_zip_without_sidecar(tmp_path, capsys
     err = capsys.readouterr().err
     assert "cannot load" in err and "trust_pickle" not in err
     assert not (tmp_path / "out" / "records" / "one.jsonl").exists()
+
+
+def test_unreadable_suites_records_and_outputs_are_one_line_errors(tmp_path, capsys):
+    def error(argv):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        return err
+
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b'name = "\xff"\n')
+    assert f"suite {binary}: not UTF-8 text" in error(["bench", str(binary)])
+    suite = tmp_path / "one.toml"
+    suite.write_text(ONE)
+    err = error(["bench", str(suite), "--records", str(tmp_path), "--quiet"])
+    assert f"records file {tmp_path}: Is a directory" in err
+    for workers in ("0", "2000"):
+        err = error(["bench", str(suite), "--out", str(tmp_path), "--workers", workers])
+        assert f"workers must be an integer in [1, 1024], got {workers}" in err
+    (tmp_path / "a-file").write_text("")
+    err = error(["bench", str(suite), "--out", str(tmp_path / "a-file"), "--quiet"])
+    assert "a-file" in err
+
+
+def test_malformed_training_curves_name_the_file(tmp_path, whole, capsys):
+    records = tmp_path / "records"
+    records.mkdir()
+    (records / "one.jsonl").write_text(json.dumps(whole) + "\n")
+    curves = tmp_path / "training" / "ppo"
+    curves.mkdir(parents=True)
+    curve = curves / "Joint-v0.json"
+    argv = ["leaderboard", "--records", str(records), "--out", str(tmp_path / "out")]
+    argv += ["--curves", str(tmp_path / "training")]
+    for text, message in [
+        ("{", "not a JSON file"),
+        ('{"algo": "ppo", "env_id": "x", "timesteps": [1]}', "return_mean must be a list of 1"),
+        ('{"algo": "ppo", "env_id": "x", "timesteps": 5}', "timesteps must be a list"),
+        (
+            '{"algo": 1, "env_id": "x", "timesteps": [1], "return_mean": [1], "return_std": [0]}',
+            "algo must be a string",
+        ),
+    ]:
+        curve.write_text(text)
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"nocgym leaderboard: training curve {curve}: {message}"), err
+    curve.write_text('{"algo": "ppo", "env_id": "x"}')  # no evaluation yet: not drawn
+    assert main(argv) == 0
+    (tmp_path / "b-file").write_text("")
+    argv[4] = str(tmp_path / "b-file")
+    assert main(argv) == 2
+    assert "b-file" in capsys.readouterr().err

@@ -60,13 +60,29 @@ def score_vs_compute(env_id: str, rows: list[Row], path: Path) -> Path:
     return _save(fig, path)
 
 
+def _number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
 def learning_curves(curves: Path, path: Path) -> Path | None:
     """Evaluation return vs env steps of every training curve in ``curves/<algo>/*.json``."""
     found: dict[str, dict[str, dict]] = defaultdict(dict)
     for file in sorted(curves.glob("*/*.json")):
-        data = json.loads(file.read_text())
-        if data.get("timesteps"):
-            found[data["env_id"]][data["algo"]] = data
+        try:
+            data = json.loads(file.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as e:
+            raise ValueError(f"training curve {file}: not a JSON file ({e})") from None
+        if not isinstance(data, dict) or not data.get("timesteps"):
+            continue  # not a curve, or one without an evaluation yet
+        n = len(data["timesteps"]) if isinstance(data["timesteps"], list) else -1
+        for key in ("timesteps", "return_mean", "return_std"):
+            v = data.get(key)
+            if not isinstance(v, list) or len(v) != n or not all(_number(x) for x in v):
+                raise ValueError(f"training curve {file}: {key} must be a list of {n} numbers")
+        for key in ("env_id", "algo"):
+            if not isinstance(data.get(key), str):
+                raise ValueError(f"training curve {file}: {key} must be a string")
+        found[data["env_id"]][data["algo"]] = data
     if not found:
         return None
     n = len(found)

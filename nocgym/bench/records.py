@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from nocgym.bench.metrics import TASK_ERRORS
+
 SCHEMA = 1  # the record format that this version writes and reads
 _NUMBER = (int, float)
 
@@ -74,8 +76,18 @@ _OPTIONAL: dict[str, tuple[str, Any]] = {
         and isinstance(v.get("profile"), str)
         and isinstance(v.get("sha256"), str),
     ),
-    "lag": ("a table or null", lambda v: v is None or isinstance(v, dict)),
+    "lag": ("a table of numbers or null", lambda v: v is None or _numbers(v)),
 }
+# Tables inside ``measured`` that the leaderboard reads, checked when present.
+_MEASURED: dict[str, tuple[str, Any]] = {
+    "compute_s": ("a table of numbers", lambda v: _numbers(v)),
+    "lag": ("a table of numbers", lambda v: _numbers(v)),
+    "policy_stats": ("a table", lambda v: isinstance(v, dict)),
+}
+
+
+def _numbers(v: Any) -> bool:
+    return isinstance(v, dict) and all(x is None or _is_number(x) for x in v.values())
 
 
 def check_record(record: Any, where: str) -> dict[str, Any]:
@@ -92,6 +104,14 @@ def check_record(record: Any, where: str) -> dict[str, Any]:
         for key, (what, ok) in table.items():
             if key in record and not ok(record[key]):
                 raise ValueError(f"{where}: {key} must be {what}, got {record[key]!r}")
+    for key, (what, ok) in _MEASURED.items():
+        value = record["measured"].get(key)
+        if value is not None and not ok(value):
+            raise ValueError(f"{where}: measured.{key} must be {what}, got {value!r}")
+    for key in TASK_ERRORS:  # what the leaderboard averages of the outcome
+        value = record["outcome"].get(key)
+        if value is not None and not _is_number(value):
+            raise ValueError(f"{where}: outcome.{key} must be a number, got {value!r}")
     return record
 
 
@@ -121,7 +141,10 @@ def read_records(path: str | Path) -> list[dict[str, Any]]:
     path = Path(path)
     if not path.exists():
         return []
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ValueError(f"records file {path}: {e.strerror}") from None
     end = data.rfind(b"\n") + 1  # past the last complete line
     out = []
     for number, line in enumerate(data[:end].splitlines(), 1):
@@ -145,8 +168,11 @@ class RecordStore:
     @contextmanager
     def open(self) -> Iterator[RecordStore]:
         """Locks the file for this run and cuts off a torn last line of a killed one."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
+        except OSError as e:
+            raise ValueError(f"records file {self.path}: {e.strerror}") from None
         try:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

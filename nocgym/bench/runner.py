@@ -41,6 +41,7 @@ from nocgym.bench.records import RecordStore
 from nocgym.bench.suite import Suite, Task, env_options, record_key
 
 BACKENDS = ("local", "ray")
+MAX_WORKERS = 1024
 
 
 @dataclass(frozen=True)
@@ -175,7 +176,8 @@ def preflight(suite: Suite) -> dict[tuple[str, str], dict[str, Any]]:
 
 
 def _local(tasks: list[Task], workers: int) -> Iterator[dict[str, Any]]:
-    if workers == 1:
+    workers = min(workers, len(tasks))  # no idle processes
+    if workers <= 1:
         for task in tasks:
             yield run_task(task)
         return
@@ -260,9 +262,10 @@ def run_suite(
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; use one of {BACKENDS}")
-    workers = workers or min(len(os.sched_getaffinity(0)), 8)
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
+    if workers is None:
+        workers = min(len(os.sched_getaffinity(0)), 8)
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"workers must be an integer in [1, {MAX_WORKERS}], got {workers!r}")
     with _Stop().installed() as stop:
         identities = preflight(suite)
         tasks = suite.tasks()

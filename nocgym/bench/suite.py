@@ -360,7 +360,9 @@ def load_suite(path: str | Path) -> Suite:
         shipped = sorted(p.stem for p in BUILTIN.glob("*.toml"))
         raise ValueError(f"suite file {path} does not exist (shipped suites: {shipped})")
     try:
-        table = tomllib.loads(path.read_text())
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"suite {path}: not valid TOML: {e}") from None
+    except UnicodeDecodeError as e:
+        raise ValueError(f"suite {path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
     return parse_suite(table, str(path))
