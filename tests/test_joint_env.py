@@ -71,7 +71,8 @@ def test_reward_is_the_sum_of_its_terms():
         terms = [v for key, v in info.items() if key.startswith("reward_")]
         assert len(terms) == 2
         assert reward == pytest.approx(sum(terms))
-        assert all(v <= 0 for v in terms)
+        assert 0 < info["reward_tracking"] <= env.tracking_weight * env.dt  # bounded, dense
+        assert info["reward_effort"] <= 0
 
 
 def test_observation_layout_decodes_the_observation():

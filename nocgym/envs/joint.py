@@ -19,6 +19,7 @@ from dm_control import mjcf
 
 from nocgym.envs.registration import Registration
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
+from nocgym.sim.rewards import tolerance
 
 MASS = 0.7  # kg, Paper VI
 FORCE_LIMIT = 150.0  # N; HyQ's joint torque limit, applied to this joint's command
@@ -136,11 +137,16 @@ class JointEnv(RobotEnv):
     | ``force`` | N | measured actuator force (load cell) |
     | ``target`` | m | target position of the task |
 
-    ## Rewards
+    ## Rewards (dense and bounded, for learning)
     ``reward = reward_tracking + reward_effort`` with
-    ``reward_tracking = -tracking_weight * ((target - x) / step_size)^2 * dt`` and
-    ``reward_effort = -effort_weight * (force / 150 N)^2 * dt``, with ``x`` the true
-    position and ``force`` the force the actuator delivered.
+    ``reward_tracking = tracking_weight * tolerance(target - x, settle_tolerance,
+    step_size) * dt`` and ``reward_effort = -effort_weight * (force / 150 N)^2 * dt``,
+    with ``x`` the true position and ``force`` the force the actuator delivered.
+    ``tolerance`` (``nocgym.sim.rewards``) is 1 within the success tolerance and falls
+    as a Gaussian to 0.1 one ``step_size`` beyond it, so every step earns at most
+    ``tracking_weight * dt`` and a millimetre closer still pays near the target. The
+    reward is positive while the slider is near its target: leaving the rail ends the
+    episode and forfeits the rest, so failing never pays.
 
     ## Starting state
     At rest at x = 0; the first target is drawn at t = 0.
@@ -251,7 +257,7 @@ class JointEnv(RobotEnv):
         self._steps_per_target = max(1, round(step_interval / self.physics_dt))
         self._episode_steps = round(self.episode_seconds / self.physics_dt)
         # Reward weights folded with their scales and dt, once.
-        self._tracking_gain = tracking_weight / step_size**2 * self.dt
+        self._tracking_gain = tracking_weight * self.dt
         self._effort_gain = effort_weight / FORCE_LIMIT**2 * self.dt
         # Views into mjData, taken once: attribute access builds a new view each time.
         self._qpos, self._qvel = self.data.qpos, self.data.qvel
@@ -293,7 +299,8 @@ class JointEnv(RobotEnv):
         force = self.applied.item(-1)  # what the actuator delivered, in every mode
         self._sq_error += error * error
         return {
-            "reward_tracking": -self._tracking_gain * error * error,
+            "reward_tracking": self._tracking_gain
+            * tolerance(error, self.settle_tolerance, self.step_size),
             "reward_effort": -self._effort_gain * force * force,
         }
 
