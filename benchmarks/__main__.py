@@ -8,6 +8,7 @@ from benchmarks import (
     env_realtime,
     env_step,
     gait_discovery,
+    import_time,
     mpc_quadruped_tasks,
     mpc_tasks,
     nmpc_derivatives,
@@ -28,6 +29,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="fewer steps, for a smoke run")
     args = parser.parse_args()
     ok = [
+        import_time.main(quick=args.quick),
         env_step.main(quick=args.quick),
         env_realtime.main(quick=args.quick),
         reference_controllers.main(quick=args.quick),
