@@ -68,18 +68,6 @@ def demo(args: argparse.Namespace) -> int:
     return 0 if agree else 1
 
 
-def frames(args: argparse.Namespace) -> int:
-    """Writes a frame strip of one env."""
-    import nocgym
-    from nocgym.frames import frame_strip
-
-    if args.env_id not in nocgym.ENVS:
-        print(f"unknown env {args.env_id!r}; known: {sorted(nocgym.ENVS)}", file=sys.stderr)
-        return 2
-    print(frame_strip(args.env_id, args.out, args.times, seed=args.seed, policy=args.policy))
-    return 0
-
-
 def bench(args: argparse.Namespace) -> int:
     """Runs a benchmark suite into a records file, then writes a leaderboard from it.
 
@@ -252,19 +240,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.set_defaults(func=demo)
     sub.add_parser("margins", help="margin table and Figs. 4.8-4.10 (nocgym margins --help)")
     sub.add_parser("run", help="NMPC episodes with metrics and plots (nocgym run --help)")
-    p = sub.add_parser("frames", help="render a strip of frames of an env to a PNG")
-    p.add_argument("env_id", help="e.g. nocgym/Joint-v0")
-    p.add_argument("--out", required=True, help="PNG file to write")
-    p.add_argument(
-        "--times",
-        type=float,
-        nargs="+",
-        default=[0.0, 0.5, 1.0, 2.0],
-        help="simulated times of the frames [s]",
-    )
-    p.add_argument("--policy", choices=["reference", "zero"], default="reference")
-    p.add_argument("--seed", type=int, default=0)
-    p.set_defaults(func=frames)
+    from nocgym.video_cli import add_commands
+
+    add_commands(sub)  # frames, video, view
     p = sub.add_parser(
         "bench", help="run a benchmark suite and write a leaderboard", description=bench.__doc__
     )
