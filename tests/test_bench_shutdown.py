@@ -44,11 +44,13 @@ def uninterrupted(suite_file):
     return by_key(read_records(out))
 
 
-def children(pid: int) -> list[int]:
-    """The processes ``pid`` started (pool workers, multiprocessing's resource tracker)."""
+def children(pid: int, deep: bool = False) -> list[int]:
+    """The processes ``pid`` started (pool workers, multiprocessing's resource tracker),
+    and with ``deep`` theirs too (Ray's raylet, its workers)."""
     out = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        out += [int(c) for c in (task / "children").read_text().split()]
+        for child in map(int, (task / "children").read_text().split()):
+            out += [child, *(children(child, True) if deep else [])]
     return out
 
 
@@ -62,18 +64,21 @@ def running(pid: int) -> bool:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize(
-    ("sig", "group", "code"),
+    ("sig", "group", "code", "backend"),
     [
-        (signal.SIGTERM, False, 143),  # `kill PID`: only the driver gets it
-        (signal.SIGINT, True, 130),  # Ctrl-C in a terminal: the whole process group
+        (signal.SIGTERM, False, 143, "local"),  # `kill PID`: only the driver gets it
+        (signal.SIGINT, True, 130, "local"),  # Ctrl-C in a terminal: the whole process group
+        (signal.SIGTERM, False, 143, "ray"),  # ray.init's own SIGTERM handler is replaced
     ],
 )
 def test_a_stopped_run_ends_its_workers_says_one_line_and_resumes_exactly(
-    sig, group, code, suite_file, uninterrupted, tmp_path
+    sig, group, code, backend, suite_file, uninterrupted, tmp_path
 ):
+    if backend == "ray":
+        pytest.importorskip("ray")
     records = tmp_path / "stop.jsonl"
     cmd = [sys.executable, "-m", "nocgym.cli", "bench", str(suite_file), "--records"]
-    cmd += [str(records), "--workers", "2", "--no-leaderboard", "--quiet"]
+    cmd += [str(records), "--workers", "2", "--no-leaderboard", "--quiet", "--backend", backend]
     proc = subprocess.Popen(
         cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
     )
@@ -84,8 +89,9 @@ def test_a_stopped_run_ends_its_workers_says_one_line_and_resumes_exactly(
                 break
             time.sleep(0.01)
         assert proc.poll() is None, proc.stderr.read().decode()
-        kids = children(proc.pid)
-        assert len(kids) == 3  # two workers and the resource tracker
+        kids = children(proc.pid, deep=True)
+        if backend == "local":
+            assert len(kids) == 3  # two workers and the resource tracker
         started = time.monotonic()
         (os.killpg if group else os.kill)(proc.pid, sig)
         _, err = proc.communicate(timeout=10)  # EOF: no worker holds the pipes any more
@@ -94,11 +100,14 @@ def test_a_stopped_run_ends_its_workers_says_one_line_and_resumes_exactly(
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert proc.returncode == code and took < 5, (proc.returncode, took, err)
+    limit = 5 if backend == "local" else 20  # Ray's own shutdown takes seconds
+    assert proc.returncode == code and took < limit, (proc.returncode, took, err)
     lines = err.decode().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"nocgym bench: stopped by {sig.name}; ")
     assert lines[0].endswith(f"episodes recorded in {records}; the same command resumes")
-    time.sleep(0.2)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(running(k) for k in kids):
+        time.sleep(0.05)
     assert not [k for k in kids if running(k)], "a worker or the resource tracker outlived it"
     data = records.read_bytes()
     assert data.endswith(b"\n")  # whole records only

@@ -100,6 +100,13 @@ class _Stop:
             self.raised = True
             raise Interrupted(self.signum)
 
+    def reinstall(self) -> None:
+        """The handlers again, over those a library put in their place (Ray's driver exits
+        on SIGTERM), so that the run stops as it does locally."""
+        if threading.current_thread() is threading.main_thread():
+            for s in STOP_SIGNALS:
+                signal.signal(s, self.handler)
+
     @contextlib.contextmanager
     def installed(self) -> Iterator[_Stop]:
         """The handlers, for the duration (only the main thread can have them)."""
@@ -206,7 +213,9 @@ def _local(tasks: list[Task], workers: int) -> Iterator[dict[str, Any]]:
     pool.shutdown(wait=True)
 
 
-def _ray(tasks: list[Task], workers: int, address: str | None) -> Iterator[dict[str, Any]]:
+def _ray(
+    tasks: list[Task], workers: int, address: str | None, on_init: Callable[[], None]
+) -> Iterator[dict[str, Any]]:
     try:
         import ray
     except ImportError:
@@ -222,6 +231,7 @@ def _ray(tasks: list[Task], workers: int, address: str | None) -> Iterator[dict[
             )
         else:
             ray.init(address=address, log_to_driver=False, configure_logging=False)
+        on_init()  # ray.init put its own SIGTERM handler in place of the run's
     remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
     pending = []
     try:
@@ -288,7 +298,9 @@ def run_suite(
             todo = [t for t in tasks if t.key not in done]
             summary = RunSummary(Path(records), len(tasks), len(tasks) - len(todo), 0, 0, 0)
             runs: Iterator[dict[str, Any]] = (
-                _local(todo, workers) if backend == "local" else _ray(todo, workers, address)
+                _local(todo, workers)
+                if backend == "local"
+                else _ray(todo, workers, address, stop.reinstall)
             )
             bar = tqdm(
                 total=len(tasks),
