@@ -116,6 +116,7 @@ def test_the_page_renders_and_sorts_in_headless_chromium(board, tmp_path):
 
     page = dom()
     assert 'data-ready="yes"' in page  # the script ran to its end
+    assert "<strong>Machine.</strong>" in page and "**" not in page  # notes as Markdown
     # Sorted by the policy column ascending through the URL, as a click would.
     table = dom("#sort=env1-table,0,asc").split('id="env1-table"')[1].split("</table>")[0]
     policies = re.findall(r"<tr><td[^>]*>([a-z]+)</td>", table)
