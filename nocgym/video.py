@@ -401,6 +401,16 @@ def display_available(environ: Mapping[str, str] | None = None) -> bool:
     return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
 
 
+def _camera_id(base: Any) -> int:
+    """The id of the camera the env renders with (-1: MuJoCo's free camera)."""
+    import mujoco
+
+    camera = getattr(base, "camera", -1)
+    if isinstance(camera, str):
+        return mujoco.mj_name2id(base.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    return int(camera)
+
+
 def view_interactive(
     env_id: str,
     *,
@@ -413,7 +423,8 @@ def view_interactive(
 ) -> int:
     """Steps ``env_id`` under ``policy`` in MuJoCo's passive viewer at ``speed`` x real time
     until the window is closed (or ``seconds`` of simulated time); a new episode (next
-    seed) starts whenever one ends. Returns the number of episodes shown."""
+    seed) starts whenever one ends. The viewer starts in the env's render camera (Esc
+    frees it). Returns the number of episodes shown."""
     import gymnasium as gym
     import mujoco.viewer
 
@@ -430,6 +441,11 @@ def view_interactive(
         actor.reset(seed)
         episodes, t = 1, 0.0
         with mujoco.viewer.launch_passive(base.model, base.data) as viewer:
+            camera = _camera_id(base)
+            if camera >= 0:  # the env's own camera (Esc in the viewer frees it)
+                with viewer.lock():
+                    viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+                    viewer.cam.fixedcamid = camera
             wall = time.perf_counter()
             while viewer.is_running() and (seconds is None or t < seconds):
                 with viewer.lock():

@@ -135,8 +135,10 @@ class FakeViewer:
     """What ``launch_passive`` returns, for a window that closes after ``syncs`` frames."""
 
     def __init__(self, model, data, syncs):
+        import mujoco
+
         self.model, self.data, self.left = model, data, syncs
-        self.times = []
+        self.times, self.cam = [], mujoco.MjvCamera()
 
     def is_running(self):
         return self.left > 0
@@ -156,6 +158,7 @@ class FakeViewer:
 
 
 def test_view_with_a_display_steps_the_env_in_the_viewer(monkeypatch, capsys):
+    import mujoco
     import mujoco.viewer
 
     opened = []
@@ -170,6 +173,8 @@ def test_view_with_a_display_steps_the_env_in_the_viewer(monkeypatch, capsys):
     (viewer,) = opened
     assert len(viewer.times) == 30 and np.all(np.diff(viewer.times) > 0)  # the env steps
     assert viewer.times[-1] == pytest.approx(0.030, abs=1e-6)  # 1 kHz control steps
+    side = mujoco.mj_name2id(viewer.model, mujoco.mjtObj.mjOBJ_CAMERA, "side")
+    assert (viewer.cam.type, viewer.cam.fixedcamid) == (mujoco.mjtCamera.mjCAMERA_FIXED, side)
     assert "1 episode(s) shown" in capsys.readouterr().out
     # an episode that ends starts the next one (2 s episodes: 2.5 s are two)
     monkeypatch.setattr(mujoco.viewer, "launch_passive", lambda m, d: FakeViewer(m, d, 10**6))
