@@ -35,6 +35,7 @@ FORMATS = (".gif", ".mp4", ".webm")
 MAX_SECONDS = 600.0  # one video, simulated time
 MAX_FPS = 60
 MIN_SIDE, MAX_SIDE = 16, 3840
+VIEWER_FRAME = 1 / 60  # s of simulated time between two updates of the viewer's window
 # Envs whose robot MPCPolicy has a model (the fiducial tasks have none).
 MPC_ENVS = (
     "nocgym/Joint-v0",
@@ -423,7 +424,9 @@ def view_interactive(
 ) -> int:
     """Steps ``env_id`` under ``policy`` in MuJoCo's passive viewer at ``speed`` x real time
     until the window is closed (or ``seconds`` of simulated time); a new episode (next
-    seed) starts whenever one ends. The viewer starts in the env's render camera (Esc
+    seed) starts whenever one ends. The window is updated every ``VIEWER_FRAME`` of
+    simulated time, and paced to real time when the policy is fast enough (the quadruped
+    NMPC is slower on a small machine). The viewer starts in the env's render camera (Esc
     frees it). Returns the number of episodes shown."""
     import gymnasium as gym
     import mujoco.viewer
@@ -446,7 +449,7 @@ def view_interactive(
                 with viewer.lock():
                     viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
                     viewer.cam.fixedcamid = camera
-            wall = time.perf_counter()
+            wall, shown = time.perf_counter(), -1.0
             while viewer.is_running() and (seconds is None or t < seconds):
                 with viewer.lock():
                     obs, _, terminated, truncated, _ = env.step(actor.act(obs))
@@ -454,11 +457,13 @@ def view_interactive(
                         obs, _ = env.reset(seed=seed + episodes)
                         actor.reset(seed + episodes)
                         episodes += 1
-                viewer.sync()
                 t += base.dt
-                ahead = t / speed - (time.perf_counter() - wall)
-                if ahead > 0:
-                    time.sleep(ahead)
+                if t - shown >= VIEWER_FRAME - 1e-9:  # the window at its rate, not the env's
+                    viewer.sync()
+                    shown = t
+                    ahead = t / speed - (time.perf_counter() - wall)
+                    if ahead > 0:
+                        time.sleep(ahead)
     finally:
         env.close()
     return episodes

@@ -29,7 +29,8 @@ VIEW_DOC = """Shows an episode in MuJoCo's interactive viewer, stepping the env 
 
 With a display ($DISPLAY or $WAYLAND_DISPLAY set) it opens mujoco.viewer's window and
 runs the policy until the window is closed (or --seconds of simulated time), a new
-episode starting whenever one ends. It starts in the env's own camera: Esc frees it to
+episode starting whenever one ends, at --speed x real time where the policy keeps up (the
+quadruped NMPC does not on a small machine). It starts in the env's own camera: Esc frees it to
 look around with the mouse; double-click a body and Ctrl+right-drag to push it. Without a
 display it writes a video instead (as `nocgym video`, to --out) and says where.
 """

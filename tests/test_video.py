@@ -171,8 +171,8 @@ def test_view_with_a_display_steps_the_env_in_the_viewer(monkeypatch, capsys):
     monkeypatch.setattr(mujoco.viewer, "launch_passive", launch)
     assert main(["view", JOINT, "--speed", "100"]) == 0  # until the window closes
     (viewer,) = opened
-    assert len(viewer.times) == 30 and np.all(np.diff(viewer.times) > 0)  # the env steps
-    assert viewer.times[-1] == pytest.approx(0.030, abs=1e-6)  # 1 kHz control steps
+    assert len(viewer.times) == 30  # the window updated at 60 Hz of simulated time
+    assert np.diff(viewer.times) == pytest.approx(np.full(29, 0.017), abs=1e-6)  # 1 ms steps
     side = mujoco.mj_name2id(viewer.model, mujoco.mjtObj.mjOBJ_CAMERA, "side")
     assert (viewer.cam.type, viewer.cam.fixedcamid) == (mujoco.mjtCamera.mjCAMERA_FIXED, side)
     assert "1 episode(s) shown" in capsys.readouterr().out
