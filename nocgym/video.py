@@ -490,6 +490,7 @@ def docs_pictures(
     seconds: float = 4.0,
     fps: int = 20,
     strip_seconds: float = 10.0,
+    strip_candidates: int = 24,
     max_bytes: int = 800_000,
     log: Callable[[str], None] = print,
 ) -> list[dict[str, Any]]:
@@ -497,8 +498,9 @@ def docs_pictures(
     and, where MPCPolicy has a model, ``ID-mpc.gif`` (the first ``seconds`` at ``fps``,
     320 x 240, at half the rate where a GIF would be larger than ``max_bytes``), and the
     frame strip ``ID.png`` of the MPC (else of the reference) over the first
-    ``strip_seconds`` of the episode, from the same run as its GIF. Returns one row of
-    sizes and timings per file."""
+    ``strip_seconds`` of the episode, from the same run as its GIF (its frames and
+    ``strip_candidates`` more after them). Returns one row of sizes and timings per
+    file."""
     from nocgym.frames import pick_frames, strip_figure
 
     folder = Path(folder)
@@ -512,7 +514,8 @@ def docs_pictures(
             strip = policy == policies[-1]
             span = min(episode_seconds(env_id), strip_seconds)
             if strip and span > seconds:  # sparser frames after the GIF's, for the strip
-                times = np.concatenate([times, np.linspace(seconds, span, 25)[1:]])
+                more = np.linspace(seconds, span, strip_candidates + 1)[1:]
+                times = np.concatenate([times, more])
             rec = record(env_id, times, policy=policy)
             gif = folder / f"{name}-{policy}.gif"
             size, rate = write_capped(rec.subset(rec.times <= seconds + 1e-9), gif, fps,

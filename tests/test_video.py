@@ -200,3 +200,16 @@ def test_video_command(tmp_path, capsys):
     assert "path must end in" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["video", JOINT, "--size", "64"])
+
+
+def test_the_readme_pictures_of_an_env(tmp_path):
+    rows = vid.docs_pictures(tmp_path, [JOINT], seconds=0.2, fps=10, strip_seconds=0.6,
+                             strip_candidates=3, max_bytes=1, log=lambda line: None)
+    files = [Path(r["file"]).name for r in rows]
+    assert files == ["Joint-v0-reference.gif", "Joint-v0-mpc.gif", "Joint-v0.png"]
+    gif = Image.open(tmp_path / "Joint-v0-mpc.gif")
+    # larger than max_bytes at 10 fps: every other frame at 5 fps
+    assert (rows[1]["fps"], gif.n_frames, gif.info["duration"]) == (5, 2, 200)
+    strip = np.asarray(Image.open(tmp_path / "Joint-v0.png"))
+    assert strip.shape[:2] == (32 + 2 * (240 + 24), 3 * 320)  # 6 of the 3 + 3 frames
+    assert sum(r["bytes"] for r in rows) == sum(f.stat().st_size for f in tmp_path.iterdir())
