@@ -1,14 +1,16 @@
 """Frame strips: a few rendered frames of an episode in a grid, each with its time.
 
 Without explicit times the frames are chosen where things happen: the episode is
-rendered at ``candidates`` evenly spaced times, and the frames are spread evenly over a
-blend of elapsed time and of how far the bodies have moved (``Recording.activity``), so
-a burst of motion (a push, a jump, a window pass) gets more frames than a quiet hover,
-and the first and last frames are the start and the end.
+rendered at ``candidates`` evenly spaced times and, after the start, each frame is the
+moment of fastest motion (``Recording.activity``: how far the bodies have moved) in its
+stretch of the episode, the stretches cut by a blend of elapsed time and of motion, so
+a burst of motion (a push, a jump, a window pass) gets more frames than a quiet hover.
+An episode that ended early (a fall) ends its strip on that moment.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -28,11 +30,16 @@ MOTION_SHARE = 0.6  # of the spacing that follows motion; the rest follows time
 
 
 def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
-                motion_share: float = MOTION_SHARE) -> np.ndarray:
-    """Indices of ``count`` frames spread evenly over ``motion_share`` x cumulative motion
-    + (1 - ``motion_share``) x elapsed time (both scaled to [0, 1]); the first and the
-    last frame always (the last alone for one), every index once (all of them when there
-    are no more than ``count``)."""
+                motion_share: float = MOTION_SHARE, keep_last: bool = False) -> np.ndarray:
+    """Indices (increasing) of ``count`` frames where things happen.
+
+    The first frame is the start. The rest of the episode is cut into equal stretches of
+    progress = ``motion_share`` x cumulative motion + (1 - ``motion_share``) x elapsed
+    time (both scaled to [0, 1]), so a burst of motion spans more stretches than a quiet
+    spell; each stretch gives its frame of fastest motion (the middle one where nothing
+    moves). With ``keep_last`` the last frame is the last one (an episode that ended:
+    the fall, the crash). All the frames when there are no more than ``count``.
+    """
     times, activity = np.asarray(times, float), np.asarray(activity, float)
     if times.shape != activity.shape or times.ndim != 1 or times.size == 0:
         raise ValueError("times and activity must be 1-d arrays of one nonzero length")
@@ -43,20 +50,38 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
     n = times.size
     if count >= n:
         return np.arange(n)
+    if count == 1:
+        return np.array([n - 1 if keep_last else 0])
 
     def unit(x: np.ndarray) -> np.ndarray:
         span = x[-1] - x[0]
         return (x - x[0]) / span if span > 0 else np.linspace(0.0, 1.0, n)
 
     progress = motion_share * unit(activity) + (1 - motion_share) * unit(times)
-    if count == 1:
-        return np.array([n - 1])
+    # motion rate around each frame (one-sided at the ends)
+    ahead, behind = np.r_[1:n, n - 1], np.r_[0, 0:n - 1]
+    dt = np.maximum(times[ahead] - times[behind], 1e-12)
+    rate = (activity[ahead] - activity[behind]) / dt
+    slots = count - 1 - int(keep_last)
+    last = n - 1 if keep_last else n  # frames the stretches choose from: 1 .. last - 1
     chosen = [0]
-    for k, goal in enumerate(np.linspace(0.0, 1.0, count)[1:-1], start=1):
-        i = int(np.argmin(np.abs(progress - goal)))
-        # every index once, and room left for the frames still to come
-        chosen.append(min(max(i, chosen[-1] + 1), n - count + k))
-    return np.asarray([*chosen, n - 1])
+    edges = np.linspace(0.0, 1.0, slots + 1)
+    for lo, hi in itertools.pairwise(edges):
+        inside = np.flatnonzero((progress > lo) & (progress <= hi))
+        inside = inside[(inside > chosen[-1]) & (inside < last)]
+        if inside.size == 0:
+            continue
+        if rate[inside].max() <= 1e-12:  # nothing moves: the middle of the stretch
+            i = inside[np.argmin(np.abs(progress[inside] - (lo + hi) / 2))]
+        else:
+            i = inside[np.argmax(rate[inside])]
+        chosen.append(int(i))
+    if keep_last:
+        chosen.append(n - 1)
+    # a burst within one step can leave a stretch empty: the fastest frames left fill in
+    spare = [i for i in np.argsort(-rate, kind="stable") if i not in chosen and i < last]
+    chosen += spare[: count - len(chosen)]
+    return np.asarray(sorted(chosen))
 
 
 def strip_figure(rec: Recording, path: str | Path, *, columns: int | None = None,
@@ -138,5 +163,6 @@ def frame_strip(
             raise ValueError(f"seconds must be > 0, got {seconds!r}")
         rec = record(env_id, np.linspace(0.0, span, candidates), policy=policy, seed=seed,
                      width=width, height=height, profile=profile, env_kwargs=env_kwargs)
-        rec = rec.subset(pick_frames(rec.times, rec.activity, count))
+        rec = rec.subset(pick_frames(rec.times, rec.activity, count,
+                                     keep_last=rec.ended is not None))
     return strip_figure(rec, path, columns=columns)

@@ -483,6 +483,35 @@ def write_capped(rec: Recording, path: Path, fps: int, max_bytes: int) -> tuple[
     return path.stat().st_size, fps
 
 
+def _cached(cache: str | Path | None, key: str, times: np.ndarray,
+            make: Callable[[], Recording]) -> Recording:
+    """``make()``, or the recording kept under ``cache/key.npz`` if it has these times."""
+    if cache is None:
+        return make()
+    path = Path(cache) / f"{key}.npz"
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as z:
+            if np.array_equal(z["requested"], times):
+                ended = float(z["ended"]) if z["ended"].size else None
+                return Recording(
+                    env_id=str(z["env_id"]), policy=str(z["policy"]), times=z["times"],
+                    frames=list(z["frames"]), activity=z["activity"], ended=ended,
+                    wall_seconds=float(z["wall_seconds"]),
+                    render_seconds=float(z["render_seconds"]),
+                )
+    rec = make()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    np.savez_compressed(
+        tmp, requested=times, env_id=rec.env_id, policy=rec.policy, times=rec.times,
+        frames=np.asarray(rec.frames), activity=rec.activity,
+        ended=np.asarray([] if rec.ended is None else rec.ended, float),
+        wall_seconds=rec.wall_seconds, render_seconds=rec.render_seconds,
+    )
+    tmp.replace(path)
+    return rec
+
+
 def docs_pictures(
     folder: str | Path = "docs/img",
     env_ids: Sequence[str] | None = None,
@@ -492,6 +521,7 @@ def docs_pictures(
     strip_seconds: float = 10.0,
     strip_candidates: int = 24,
     max_bytes: int = 800_000,
+    cache: str | Path | None = None,
     log: Callable[[str], None] = print,
 ) -> list[dict[str, Any]]:
     """Writes the README's pictures of every env into ``folder``: ``ID-reference.gif``
@@ -499,8 +529,9 @@ def docs_pictures(
     320 x 240, at half the rate where a GIF would be larger than ``max_bytes``), and the
     frame strip ``ID.png`` of the MPC (else of the reference) over the first
     ``strip_seconds`` of the episode, from the same run as its GIF (its frames and
-    ``strip_candidates`` more after them). Returns one row of sizes and timings per
-    file."""
+    ``strip_candidates`` more after them). With a ``cache`` folder the recordings are
+    kept there (``.npz``) and reused, so that pictures can be redrawn without running
+    the episodes again. Returns one row of sizes and timings per file."""
     from nocgym.frames import pick_frames, strip_figure
 
     folder = Path(folder)
@@ -516,7 +547,8 @@ def docs_pictures(
             if strip and span > seconds:  # sparser frames after the GIF's, for the strip
                 more = np.linspace(seconds, span, strip_candidates + 1)[1:]
                 times = np.concatenate([times, more])
-            rec = record(env_id, times, policy=policy)
+            rec = _cached(cache, f"{name}-{policy}", times,
+                          lambda e=env_id, t=times, p=policy: record(e, t, policy=p))
             gif = folder / f"{name}-{policy}.gif"
             size, rate = write_capped(rec.subset(rec.times <= seconds + 1e-9), gif, fps,
                                       max_bytes)
@@ -528,8 +560,8 @@ def docs_pictures(
             log(f"{gif}: {size / 1e6:.2f} MB at {rate} fps; {len(rec.frames)} frames rendered "
                 f"in {rec.render_seconds:.0f} s of {rec.wall_seconds:.0f} s")
             if strip:
-                png = strip_figure(rec.subset(pick_frames(rec.times, rec.activity, 6)),
-                                   folder / f"{name}.png", columns=3)
+                keep = pick_frames(rec.times, rec.activity, 6, keep_last=rec.ended is not None)
+                png = strip_figure(rec.subset(keep), folder / f"{name}.png", columns=3)
                 rows.append({"file": str(png), "bytes": png.stat().st_size,
                              "seconds": float(rec.times[-1])})
                 log(f"{png}: {png.stat().st_size / 1e6:.2f} MB")
@@ -548,8 +580,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("env_ids", nargs="*", help="default: every env")
     parser.add_argument("--seconds", type=float, default=4.0)
     parser.add_argument("--timings", help="JSON file for the sizes and timings")
+    parser.add_argument("--cache", help="folder that keeps the recordings for a redraw")
     args = parser.parse_args(argv)
-    rows = docs_pictures(args.folder, args.env_ids or None, seconds=args.seconds)
+    rows = docs_pictures(args.folder, args.env_ids or None, seconds=args.seconds,
+                         cache=args.cache)
     if args.timings:
         write_json_atomic(args.timings, {"files": rows})
     total = sum(r["bytes"] for r in rows)

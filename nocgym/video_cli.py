@@ -14,8 +14,9 @@ POLICY_HELP = (
 
 FRAMES_DOC = """Renders a grid of frames of an episode, each labelled with its time, to a PNG.
 
-Without --times the frames are chosen where things happen: spread over a blend of elapsed
-time and of how far the bodies have moved, from the start to the end of the episode.
+Without --times the frames are chosen where things happen: after the start, the moment
+of fastest motion in each stretch of the episode, the stretches cut by a blend of elapsed
+time and of how far the bodies have moved (a fall ends the strip on that moment).
 """
 
 VIDEO_DOC = """Renders SECONDS of an episode headless (MUJOCO_GL=egl) to a GIF, MP4 or WebM.

@@ -11,29 +11,45 @@ from nocgym.video import Recording
 JOINT = "nocgym/Joint-v0"
 
 
-def test_frames_crowd_where_things_move_and_keep_start_and_end():
+def test_frames_crowd_where_things_move_and_start_at_the_start():
     times = np.linspace(0.0, 10.0, 101)
-    # nothing moves but between 4 and 5 s (a jump)
+    # nothing moves but between 4 and 5 s (a push)
     activity = np.clip(times - 4.0, 0.0, 1.0)
     picked = pick_frames(times, activity, 6)
-    assert picked[0] == 0 and picked[-1] == 100
-    assert np.all(np.diff(picked) > 0)
-    inside = np.sum((times[picked] > 4.0) & (times[picked] < 5.0))
-    assert inside >= 2  # a tenth of the time, a third of the frames or more
-    # with nothing moving, the frames are evenly spaced in time
+    assert picked[0] == 0 and np.all(np.diff(picked) > 0) and len(picked) == 6
+    inside = np.sum((times[picked] > 4.0) & (times[picked] <= 5.0))
+    assert inside >= 3  # a tenth of the time, more than half of the frames
+    # with nothing moving, the middles of equal stretches of time
     even = pick_frames(times, np.zeros_like(times), 5)
-    assert times[even] == pytest.approx([0.0, 2.5, 5.0, 7.5, 10.0])
-    # all in time or all in motion
-    assert times[pick_frames(times, activity, 3, motion_share=0.0)] == pytest.approx([0, 5, 10])
-    assert times[pick_frames(times, activity, 3, motion_share=1.0)][1] == pytest.approx(4.5)
+    assert times[even] == pytest.approx([0.0, 1.25, 3.75, 6.25, 8.75], abs=0.06)
+    # by time alone: a frame of the push in the first half, the middle of the quiet second
+    t = times[pick_frames(times, activity, 3, motion_share=0.0)]
+    assert t[0] == 0 and 4.0 < t[1] <= 5.0 and t[2] == pytest.approx(7.5, abs=0.06)
+    # an episode that ended: its last moment is the last frame
+    assert pick_frames(times, activity, 4, keep_last=True)[-1] == 100
+
+
+def test_periodic_events_are_caught_in_the_act_not_between():
+    times = np.linspace(0.0, 10.0, 201)
+    # a jump (0.3 s of motion) at 1, 3, 5, 7 and 9 s, standing still between
+    jumping = np.zeros_like(times)
+    for start in (1.0, 3.0, 5.0, 7.0, 9.0):
+        jumping[(times >= start) & (times < start + 0.3)] = 1.0
+    activity = np.cumsum(jumping) * 0.05
+    picked = pick_frames(times, activity, 6)
+    mid_jump = [any(s <= t <= s + 0.35 for s in (1, 3, 5, 7, 9)) for t in times[picked[1:]]]
+    assert all(mid_jump), times[picked]
 
 
 def test_every_index_once_even_when_everything_happens_at_once():
     times = np.linspace(0.0, 1.0, 8)
     activity = np.r_[0.0, np.full(7, 1.0)]  # all the motion in the first interval
-    picked = pick_frames(times, activity, 6, motion_share=1.0)
-    assert len(set(picked)) == 6 and picked[-1] == 7
+    for keep_last in (False, True):
+        picked = pick_frames(times, activity, 6, motion_share=1.0, keep_last=keep_last)
+        assert len(set(picked)) == 6 and np.all(np.diff(picked) > 0)
+        assert picked[0] == 0 and (picked[-1] == 7 or not keep_last)
     assert list(pick_frames(times[:3], activity[:3], 6)) == [0, 1, 2]
+    assert list(pick_frames(times, activity, 1)) == [0]
 
 
 @pytest.mark.parametrize(
