@@ -202,9 +202,10 @@ def test_video_command(tmp_path, capsys):
         main(["video", JOINT, "--size", "64"])
 
 
-def test_the_readme_pictures_of_an_env(tmp_path):
-    rows = vid.docs_pictures(tmp_path, [JOINT], seconds=0.2, fps=10, strip_seconds=0.6,
-                             strip_candidates=3, max_bytes=1, log=lambda line: None)
+def test_the_readme_pictures_of_an_env(tmp_path, monkeypatch):
+    kwargs = {"seconds": 0.2, "fps": 10, "strip_seconds": 0.6, "strip_candidates": 3,
+              "max_bytes": 1, "cache": tmp_path / "cache", "log": lambda line: None}
+    rows = vid.docs_pictures(tmp_path, [JOINT], **kwargs)
     files = [Path(r["file"]).name for r in rows]
     assert files == ["Joint-v0-reference.gif", "Joint-v0-mpc.gif", "Joint-v0.png"]
     gif = Image.open(tmp_path / "Joint-v0-mpc.gif")
@@ -212,4 +213,9 @@ def test_the_readme_pictures_of_an_env(tmp_path):
     assert (rows[1]["fps"], gif.n_frames, gif.info["duration"]) == (5, 2, 200)
     strip = np.asarray(Image.open(tmp_path / "Joint-v0.png"))
     assert strip.shape[:2] == (32 + 2 * (240 + 24), 3 * 320)  # 6 of the 3 + 3 frames
-    assert sum(r["bytes"] for r in rows) == sum(f.stat().st_size for f in tmp_path.iterdir())
+    assert sum(r["bytes"] for r in rows) == sum(f.stat().st_size for f in tmp_path.glob("*.*"))
+    # redrawn from the kept recordings: the same pictures, no episode run
+    first = {f.name: f.read_bytes() for f in tmp_path.glob("*.*")}
+    monkeypatch.setattr(vid, "record", lambda *a, **k: pytest.fail("ran an episode"))
+    vid.docs_pictures(tmp_path, [JOINT], **kwargs)
+    assert {f.name: f.read_bytes() for f in tmp_path.glob("*.*")} == first
