@@ -196,9 +196,11 @@ class MocapEstimator:
             v += a * dt
         return p, v
 
-    def command(self, thrusts: np.ndarray) -> None:
-        """Reports the rotor thrusts [N] just commanded (the filter's acceleration input)."""
-        self._accel.append(self.R[:, 2] * (float(np.sum(thrusts)) / self.model.mass) - self.g)
+    def command(self, thrusts: np.ndarray, disturbance: np.ndarray | None = None) -> None:
+        """Reports the rotor thrusts [N] just commanded (the filter's acceleration input),
+        and optionally an estimated world-frame disturbance acceleration [m/s^2]."""
+        a = self.R[:, 2] * (float(np.sum(thrusts)) / self.model.mass) - self.g
+        self._accel.append(a if disturbance is None else a + disturbance)
 
 
 class HexrotorCascade:

@@ -270,10 +270,51 @@ std::unique_ptr<SolverIface> make_solver(std::shared_ptr<ModelBase> model, int N
       return std::make_unique<SolverImpl<10, 3>>(m, N, dt, integ, substeps);
     if (auto m = std::dynamic_pointer_cast<const Model<2, 1>>(model))
       return std::make_unique<SolverImpl<2, 1>>(m, N, dt, integ, substeps);
+    if (auto m = std::dynamic_pointer_cast<const Model<18, 6>>(model))  // hexrotor + rotor lag
+      return std::make_unique<SolverImpl<18, 6>>(m, N, dt, integ, substeps);
   }
   auto dyn = std::dynamic_pointer_cast<const Model<Dynamic, Dynamic>>(model);
   if (!dyn) dyn = std::make_shared<DynamicAdapter>(model);
   return std::make_unique<SolverImpl<Dynamic, Dynamic>>(dyn, N, dt, integ, substeps);
+}
+
+// BiasedModel<NX, NU> as "BiasedModel<name>", and with ``lag`` ActuatorLagModel<NX, NU>
+// as "ActuatorLagModel<name>" (each state size needs its compiled solver).
+template <int NX, int NU>
+void bind_augmented(py::module_& m, const std::string& name, bool lag) {
+  using Inner = Model<NX, NU>;
+  auto inner_of = [name](const std::shared_ptr<ModelBase>& model) {
+    auto c = std::dynamic_pointer_cast<const Inner>(model);
+    if (!c)
+      throw std::invalid_argument("model must be a " + name + " model (" + std::to_string(NX) +
+                                  " states, " + std::to_string(NU) + " inputs)");
+    return c;
+  };
+  using B = BiasedModel<NX, NU>;
+  py::class_<B, ModelBase, std::shared_ptr<B>>(m, ("BiasedModel" + name).c_str(),
+                                                 "xdot = f(x, u) + bias (a disturbance "
+                                                 "estimate); Jacobians of the inner model.")
+      .def(py::init([inner_of](const std::shared_ptr<ModelBase>& model) {
+             return std::make_shared<B>(inner_of(model));
+           }),
+           py::arg("model"))
+      .def_property(
+          "bias", [](const B& b) { return VectorXd(b.bias); },
+          [](B& b, const VectorXd& v) {
+            need_size(v, b.nx(), "bias");
+            if (!v.allFinite()) throw std::invalid_argument("bias has NaN or inf entries");
+            b.bias = v;
+          });
+  if (!lag) return;
+  using L = ActuatorLagModel<NX, NU>;
+  py::class_<L, ModelBase, std::shared_ptr<L>>(m, ("ActuatorLagModel" + name).c_str(),
+                                                 "State [x, a]: a' = (u - a) / tau, tau_rise "
+                                                 "where u > a, else tau_fall.")
+      .def(py::init([inner_of](const std::shared_ptr<ModelBase>& model, const VectorXd& rise,
+                               const VectorXd& fall) {
+             return std::make_shared<L>(inner_of(model), rise, fall);
+           }),
+           py::arg("model"), py::arg("tau_rise"), py::arg("tau_fall"));
 }
 
 py::dict info_dict(const SolveInfo& i) {
@@ -346,6 +387,8 @@ PYBIND11_MODULE(_nmpc, m) {
   py::class_<HexrotorModel, ModelBase, std::shared_ptr<HexrotorModel>>(m, "HexrotorModel")
       .def(py::init<double, const Eigen::Matrix3d&, const Eigen::Matrix<double, 4, 6>&, double>(),
            py::arg("mass"), py::arg("inertia"), py::arg("allocation"), py::arg("gravity"));
+  bind_augmented<12, 6>(m, "Hexrotor", true);
+  bind_augmented<ballbot::NX, ballbot::NU>(m, "Ballbot", false);
   py::class_<JointModel, ModelBase, std::shared_ptr<JointModel>>(m, "JointModel")
       .def(py::init<double, double>(), py::arg("mass"), py::arg("damping") = 0.0);
   py::class_<BallbotModel, ModelBase, std::shared_ptr<BallbotModel>>(m, "BallbotModel")

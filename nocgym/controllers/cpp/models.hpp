@@ -10,7 +10,7 @@ namespace nocgym {
 
 // State [p (3, world), roll, pitch, yaw (Z-Y-X), v (3, world), w (3, body)], input the six
 // rotor thrusts [N]. J w' = M - w x J w, M = allocation rows 1-3 @ f, T = row 0 @ f. The
-// rotor speed lag is neglected, as in the thesis.
+// rotor speed lag is neglected, as in the thesis (ActuatorLagModel adds it).
 struct HexrotorModel : Model<12, 6> {
   double mass, gravity;
   Eigen::Matrix3d J, Jinv;
@@ -95,6 +95,101 @@ struct JointModel : Model<2, 1> {
   void analytic_jacobian(const X&, const U&, MatA& A, MatB& B) const override {
     A << 0, 1, 0, -damping / mass;
     B << 0, 1 / mass;
+  }
+};
+
+// A model with a constant term added to its flow, xdot = f(x, u) + bias: the disturbance
+// estimate of an offset-free MPC (an unmodelled force as an acceleration on the velocity
+// rows). The Jacobians are the inner model's; ``bias`` may change between solves.
+template <int NX, int NU>
+struct BiasedModel : Model<NX, NU> {
+  using Base = Model<NX, NU>;
+  using typename Base::MatA;
+  using typename Base::MatB;
+  using typename Base::U;
+  using typename Base::X;
+  std::shared_ptr<const Model<NX, NU>> inner;
+  X bias;
+  explicit BiasedModel(std::shared_ptr<const Model<NX, NU>> m)
+      : inner(std::move(m)), bias(X::Zero(inner->nx())) {}
+  int nx() const override { return inner->nx(); }
+  int nu() const override { return inner->nu(); }
+  int nq() const override { return inner->nq(); }
+  std::string name() const override { return inner->name(); }
+  void reserve_threads(int n) const override { inner->reserve_threads(n); }
+  void flow(const X& x, const U& u, X& xd) const override {
+    inner->flow(x, u, xd);
+    xd += bias;
+  }
+  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+    inner->jacobian(x, u, A, B);
+  }
+  void flow_jacobian(const X& x, const U& u, X& xd, MatA& A, MatB& B) const override {
+    inner->flow_jacobian(x, u, xd, A, B);
+    xd += bias;
+  }
+  void position_rate(const X& x, const U& u, X& xd, MatA* A, MatB* B) const override {
+    inner->position_rate(x, u, xd, A, B);
+    xd += bias;
+  }
+};
+
+// First-order lags between the commands and an inner model's inputs (rotor speeds, motor
+// torque loops): state [x, a] with a the inputs that act, input u the commands,
+// a_i' = (u_i - a_i) / tau_i, tau_i the rise constant where u_i > a_i, else the fall one.
+// The state has no positions-then-velocities split (integrate with euler or rk4).
+template <int NX, int NU>
+struct ActuatorLagModel : Model<NX + NU, NU> {
+  static constexpr int N = NX + NU;
+  using Base = Model<N, NU>;
+  using typename Base::MatA;
+  using typename Base::MatB;
+  using typename Base::U;
+  using typename Base::X;
+  std::shared_ptr<const Model<NX, NU>> inner;
+  Eigen::Matrix<double, NU, 1> rise, fall;  // 1 / tau [1/s]
+  ActuatorLagModel(std::shared_ptr<const Model<NX, NU>> m, const Eigen::VectorXd& tau_rise,
+                   const Eigen::VectorXd& tau_fall)
+      : inner(std::move(m)) {
+    if (tau_rise.size() != NU || tau_fall.size() != NU)
+      throw std::invalid_argument("ActuatorLagModel: tau_rise and tau_fall need " +
+                                  std::to_string(NU) + " entries (one per input)");
+    if (!((tau_rise.array() > 0).all() && (tau_fall.array() > 0).all() &&
+          tau_rise.allFinite() && tau_fall.allFinite()))
+      throw std::invalid_argument("ActuatorLagModel: time constants must be > 0 s");
+    rise = tau_rise.cwiseInverse();
+    fall = tau_fall.cwiseInverse();
+  }
+  int nx() const override { return N; }
+  int nu() const override { return NU; }
+  int nq() const override { return 0; }
+  std::string name() const override { return inner->name() + "+lag"; }
+  void reserve_threads(int n) const override { inner->reserve_threads(n); }
+  Eigen::Matrix<double, NU, 1> rates(const X& x, const U& u) const {
+    Eigen::Matrix<double, NU, 1> r;
+    for (int i = 0; i < NU; ++i) r[i] = u[i] > x[NX + i] ? rise[i] : fall[i];
+    return r;
+  }
+  void flow(const X& x, const U& u, X& xd) const override {
+    typename Model<NX, NU>::X xi = x.template head<NX>(), fi;
+    const U a = x.template tail<NU>();
+    inner->flow(xi, a, fi);
+    xd.template head<NX>() = fi;
+    xd.template tail<NU>() = rates(x, u).cwiseProduct(u - a);
+  }
+  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+    typename Model<NX, NU>::X xi = x.template head<NX>();
+    const U a = x.template tail<NU>();
+    typename Model<NX, NU>::MatA Ai;
+    typename Model<NX, NU>::MatB Bi;
+    inner->jacobian(xi, a, Ai, Bi);
+    A.setZero();
+    B.setZero();
+    A.template topLeftCorner<NX, NX>() = Ai;
+    A.template topRightCorner<NX, NU>() = Bi;
+    const auto r = rates(x, u);
+    A.template bottomRightCorner<NU, NU>().diagonal() = -r;
+    B.template bottomRows<NU>().diagonal() = r;
   }
 };
 

@@ -7,6 +7,9 @@ about the current state), optionally predicts the state over the expected policy
 and solves. At every control step it applies ``u = u_ff + K (x - x_ref)`` of the
 latest valid solution. A failed solve keeps the last valid law; without one, the LQR
 about the goal acts. It never returns NaN.
+
+Observations are checked first (see ``MPCPolicy``): a wrong shape is a ValueError; a
+non-finite or absurd one is never fed to the estimator or the solver.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from nocgym.controllers.mpc.config import load_cost
+from nocgym.controllers.mpc.config import load_cost, solver_settings
 from nocgym.controllers.mpc.tasks import Plan, make_task
 from nocgym.controllers.ocp import OptimalControlProblem, Solution
 
@@ -40,6 +43,10 @@ class SolveRecord:
     phase: dict[str, float] = field(default_factory=dict)
 
 
+# Observations with an entry beyond this magnitude are absurd: rejected like NaN.
+OBS_LIMIT = 1e6
+
+
 class MPCPolicy:
     """NMPC policy for an env: ``MPCPolicy(env, cost=None, method=None, record=False)``.
 
@@ -51,6 +58,28 @@ class MPCPolicy:
     real-time iteration per update, its preparation phase right after the action is
     computed). ``record`` keeps every plan (for plots). ``reset()`` between episodes;
     ``act(obs)`` returns the env action; ``stats()`` summarizes the solve times.
+
+    Observations: ``act`` refuses one whose shape is not the env's observation shape
+    (ValueError with both shapes). An observation with a NaN or inf entry, an entry
+    beyond ``OBS_LIMIT`` (1e6) in magnitude, or from which the task derives a non-finite
+    state is *rejected*: it reaches neither the task's estimator nor the solver. In its
+    place the state is the last valid plan's prediction at the current time (the latest
+    valid state without a plan; the nominal input acts before any valid observation),
+    the task's clock advances by one control step, an update due at that step is
+    recorded as failed, and the solver's warm start is reset: the next update starts from
+    the last valid plan moved to its own time (from the LQR, or the nominal input, when
+    that plan no longer covers it). A failed solve resets the warm start the same way. So
+    the action is finite whatever the observation, and a valid observation after bad
+    ones gets a normal update. ``rejected`` counts the rejected observations.
+
+    Time: every cost parameter is bounded at construction (``config``), so one ``act``
+    costs at most one update of ``1 + max_iterations x 11`` rollouts (each iteration's
+    line search tries at most 10 steps, down to 1/512),
+    ``max_iterations`` linearizations and one prediction, each of at most
+    ``nodes x substeps <= 2000`` integrator steps, plus the LQR's at most 100 DARE
+    doubling steps when the goal changes; with GNMS also one preparation
+    (linearization and backward sweep). Measured with the worst accepted parameters:
+    ``benchmarks/mpc_bad_observation.py --worst``.
     """
 
     def __init__(
@@ -68,43 +97,31 @@ class MPCPolicy:
         self.config = cfg = load_cost(self.task.cost_name, cost)
         if hasattr(self.task, "configure"):  # a model that takes the cost file's parameters
             self.task.configure(cfg)
-        s = cfg["solver"]
-        self.method = method or s["method"]
         self.control_dt = base.dt
-        self.node_dt = float(s["dt"])
-        self.horizon = max(1, round(float(s["horizon"]) / self.node_dt))
-        self.resolve_every = int(s["resolve_every"])
-        if self.resolve_every < 1:
-            raise ValueError("solver.resolve_every must be >= 1 control step")
-        nodes = self.resolve_every * self.control_dt / self.node_dt
-        if abs(nodes - round(nodes)) > 1e-9 or round(nodes) < 1:
-            raise ValueError(
-                f"solver.resolve_every ({self.resolve_every}) control steps of "
-                f"{self.control_dt} s must be a whole number of solver.dt ({self.node_dt} s)"
-            )
-        self.shift_nodes = round(nodes)
-        if s["warm_start"] not in ("shift", "lqr"):
-            raise ValueError("solver.warm_start must be 'shift' or 'lqr'")
-        self.warm_start = s["warm_start"]
-        self.predict_lag = float(s["predict_lag"])
+        self.settings = st = solver_settings(cfg, self.control_dt, method)
+        self.method = st.method
+        self.node_dt = st.node_dt
+        self.horizon = st.nodes
+        self.resolve_every = st.resolve_every
+        self.shift_nodes = st.shift_nodes
+        self.warm_start = st.warm_start
+        self.predict_lag = st.predict_lag
+        self.obs_shape = tuple(base.observation_space.shape)
         self.ocp = OptimalControlProblem(
-            self.task.model,
-            self.horizon,
-            self.node_dt,
-            s["integrator"],
-            int(s["substeps"]),
-            "gnms" if self.method == "gnms" else "ilqr",
+            self.task.model, self.horizon, self.node_dt, st.integrator, st.substeps, self.method
         )
-        self.ocp.set_threads(int(s.get("threads", 1)))
+        self.ocp.set_threads(st.threads)
         c = cfg["cost"]
-        self.Q, self.R = np.diag(c["Q"]), np.diag(c["R"])
+        # A model with actuator states (the task's configure) has more states than the
+        # cost file's lists: those states are not weighted.
+        nx = self.task.model.nx
+        diag = lambda v: np.diag(np.pad(np.asarray(v, float), (0, max(0, nx - len(v)))))  # noqa: E731
+        self.Q, self.R = diag(c["Q"]), np.diag(c["R"])
         # Terminal cost: the LQR at the goal (Q_lqr), or a fixed diagonal H. Without an
         # LQR the first solve starts from the nominal input without feedback.
-        self.Q_lqr = np.diag(c["Q_lqr"]) if "Q_lqr" in c else None
-        self.H_fixed = np.diag(c["H"]) if "H" in c else None
-        if (self.Q_lqr is None) == (self.H_fixed is None):
-            raise ValueError("the cost needs exactly one of cost.Q_lqr and cost.H")
-        self.ocp.set_options(int(s["max_iterations"]), float(s["tolerance"]))
+        self.Q_lqr = diag(c["Q_lqr"]) if "Q_lqr" in c else None
+        self.H_fixed = diag(c["H"]) if "H" in c else None
+        self.ocp.set_options(st.max_iterations, st.tolerance)
         lo, hi = self.task.input_limits
         self.ocp.set_input_limits(lo, hi)
         b = cfg.get("bounds")
@@ -123,6 +140,12 @@ class MPCPolicy:
         self.solves: list[SolveRecord] = []
         self.failures = 0
         self.fallbacks = 0
+        self.rejected = 0
+        self._restart = False  # the warm start is to be reset from the last valid plan
+        self._seen = False  # a valid observation this episode
+        self._last_valid: np.ndarray | None = None
+        self.last_state: np.ndarray | None = None
+        self.last_time: float | None = None
         self._steps = 0
         self._t_solve = 0.0
         self._goal_key: tuple | None = None
@@ -131,17 +154,28 @@ class MPCPolicy:
         self._prepared: Plan | None = None
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        obs = np.asarray(obs, dtype=np.float64)
-        x, t = self.task.state(obs)
+        obs = self._observation(obs)
+        due = self._steps % self.resolve_every == 0
+        why = _rejection(obs)
+        if why is None:
+            x, t = self.task.state(obs)
+            if not np.isfinite(x).all():
+                why = "the state it gives has NaN or inf entries"
+        else:
+            self.task.skip()  # the task's clock, without the measurement
+        if why is not None:
+            return self._reject(why, due)
+        self._seen = True
+        self._last_valid = x
         self.last_state, self.last_time = x, t
-        solved = self._steps % self.resolve_every == 0 or self.task.replan(obs)
+        solved = due or self.task.replan(obs)
         if solved:
             self._update(obs, x, t)
         self._steps += 1
         u = self._control(x, t)
         self.task.command(u)
         action = self.task.action(u, self._planned_state(t))
-        if solved and self.method == "gnms" and self.solution is not None:
+        if solved and self.method == "gnms" and self.solution is not None and not self._restart:
             # Preparation phase of the next real-time iteration, off the critical path:
             # linearize about the shifted plan with the cost of the next update.
             try:
@@ -156,6 +190,44 @@ class MPCPolicy:
         return self._scaling.to_env(action)
 
     # -- internals --------------------------------------------------------------------
+    def _observation(self, obs: Any) -> np.ndarray:
+        try:
+            a = np.asarray(obs, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"obs must be numbers of shape {self.obs_shape}: {e}") from None
+        if a.shape != self.obs_shape:
+            raise ValueError(f"obs: expected shape {self.obs_shape}, got {a.shape}")
+        return a
+
+    def _reject(self, why: str, due: bool) -> np.ndarray:
+        """The action at a rejected observation (see the class docstring)."""
+        self.rejected += 1
+        self._restart = True
+        if self.last_time is None:  # before any valid observation
+            t = self._steps * self.control_dt
+        else:
+            t = self.last_time + self.control_dt
+        x = self._last_valid
+        if self.solution is not None:
+            x = self.solution.state(t - self._t_solve)
+        self.last_state, self.last_time = x, t
+        if due:
+            self.failures += 1
+            self.solves.append(
+                SolveRecord(t, 0.0, 0, float("nan"), False,
+                            f"error: observation rejected: {why}", self.horizon * self.node_dt)
+            )
+        self._steps += 1
+        if x is None:  # nothing known yet: the nominal input, the task is told nothing
+            self.fallbacks += 1
+            lo, hi = self.task.input_limits
+            u = np.clip(self.task.nominal_input, lo, hi)
+        else:
+            u = self._control(x, t)
+        if self._seen:
+            self.task.command(u)
+        return self._scaling.to_env(self.task.action(u, self._planned_state(t)))
+
     def _update(self, obs: np.ndarray, x: np.ndarray, t: float) -> None:
         start = time.perf_counter()
         try:
@@ -165,18 +237,29 @@ class MPCPolicy:
             self._plan = plan
             # GNMS: a preparation made with another cost (the task changed) is redone.
             stale = self._prepared is None or not _same_plan(plan, self._prepared)
-            if self.method != "gnms" or stale:
+            restart, self._restart = self._restart, False
+            fresh = self.solution is None or self.warm_start == "lqr" or plan.new_goal
+            if restart and not fresh:  # the last valid plan, moved to now, if it covers now
+                elapsed = round((t - self._t_solve) / self.node_dt)
+                fresh = not 0 <= elapsed < self.horizon
+                if not fresh:
+                    last = self.solution
+                    self.ocp.set_policy(last.states, last.inputs, last.gains)
+                    self.ocp.shift(elapsed)
+            if self.method != "gnms" or stale or restart:
                 self._apply_cost(plan)
             x0 = (
                 x
                 if self.predict_lag <= 0 or self.solution is None
                 else self.ocp.predict(x, self.predict_lag)
             )
-            fresh = self.solution is None or self.warm_start == "lqr" or plan.new_goal
             if fresh and self.Q_lqr is None:
                 self.ocp.set_policy(x0, plan.goal_input, np.zeros((self.task.model.nu, x0.size)))
             elif fresh:
                 self.ocp.initialize_lqr(x0, plan.goal_input, self.Q_lqr, self.R)
+            elif restart:
+                if self.method == "gnms":
+                    self.ocp.prepare()
             elif self.method != "gnms":
                 self.ocp.shift(self.shift_nodes)
             elif stale:
@@ -195,8 +278,7 @@ class MPCPolicy:
             self.solution, self._t_solve = sol, t
         else:
             self.failures += 1
-            if self.solution is not None:  # the solver state is unusable: restart it
-                self.ocp.set_policy(self.solution.states, self.solution.inputs, self.solution.gains)
+            self._restart = True  # the solver state is unusable: restart from the last plan
         self.solves.append(
             SolveRecord(
                 t=t,
@@ -253,6 +335,7 @@ class MPCPolicy:
             "solves": len(self.solves),
             "failures": self.failures,
             "fallback_steps": self.fallbacks,
+            "rejected_observations": self.rejected,
             "solve_time_median": pct(50),
             "solve_time_p95": pct(95),
             "solve_time_max": float(secs.max()) if secs.size else float("nan"),
@@ -260,6 +343,15 @@ class MPCPolicy:
             "method": self.method,
             "horizon": self.horizon * self.node_dt,
         }
+
+
+def _rejection(obs: np.ndarray) -> str | None:
+    """Why an observation is rejected, or None."""
+    if not np.isfinite(obs).all():
+        return "it has NaN or inf entries"
+    if obs.size and float(np.abs(obs).max()) > OBS_LIMIT:
+        return f"it has entries beyond +-{OBS_LIMIT:g}"
+    return None
 
 
 def _same_plan(a: Plan, b: Plan) -> bool:
