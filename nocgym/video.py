@@ -284,18 +284,32 @@ def _write_gif(frames: Sequence[np.ndarray], path: Path, fps: float, colors: int
     from PIL import Image
 
     images = [Image.fromarray(f) for f in frames]
-    # One palette for every frame (from a few frames side by side), so that frames that
-    # change little are stored as small differences; no dithering (it changes every frame).
+    # One palette for every frame (from a few frames side by side), no dithering (it
+    # changes every frame); the last index is transparent: a pixel whose colour is the
+    # one already shown is left as it is, so that still parts cost next to nothing.
     picks = [images[i] for i in np.linspace(0, len(images) - 1, min(6, len(images))).astype(int)]
     w, h = picks[0].size
     sheet = Image.new("RGB", (w * len(picks), h))
     for i, im in enumerate(picks):
         sheet.paste(im, (i * w, 0))
-    palette = sheet.quantize(colors=colors, method=Image.Quantize.MEDIANCUT)
-    quantized = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
-    quantized[0].save(
-        path, save_all=True, append_images=quantized[1:], duration=round(1000 / fps),
-        loop=0, optimize=False, disposal=1,
+    quantizer = sheet.quantize(colors=colors - 1, method=Image.Quantize.MEDIANCUT)
+    colours = quantizer.getpalette() or []
+    clear = min(len(colours) // 3, colors - 1)  # the transparent index, after the colours
+    palette = [*colours[: 3 * clear], 0, 0, 0]
+    shown = None
+    out = []
+    for im in images:
+        index = np.asarray(im.quantize(palette=quantizer, dither=Image.Dither.NONE))
+        delta = index.copy()
+        if shown is not None:
+            delta[index == shown] = clear
+        shown = index
+        frame = Image.fromarray(delta.astype(np.uint8), mode="P")
+        frame.putpalette(palette)
+        out.append(frame)
+    out[0].save(
+        path, save_all=True, append_images=out[1:], duration=round(1000 / fps), loop=0,
+        optimize=False, disposal=1, transparency=clear,
     )
 
 

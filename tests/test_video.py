@@ -45,6 +45,23 @@ def test_gif_frames_carry_time_and_policy_and_play_at_the_rate(tmp_path):
     assert r.bytes == r.path.stat().st_size < 200_000
 
 
+def test_gif_stores_only_what_changes_and_plays_back_every_frame(tmp_path):
+    rng = np.random.default_rng(0)
+    scene = rng.integers(0, 4, (48, 64, 3), dtype=np.uint8) * 60  # 64 colours, busy
+    frames = []
+    for i in range(20):  # a small square moves over a still, busy scene
+        f = scene.copy()
+        f[10:20, 2 * i:2 * i + 10] = 255
+        frames.append(f)
+    path = vid.write_video(frames, tmp_path / "m.gif", fps=20, colors=128)
+    one = vid.write_video(frames[:1], tmp_path / "one.gif", fps=20, colors=128)
+    assert path.stat().st_size < 5 * one.stat().st_size  # 20 frames for the price of 5
+    gif = Image.open(path)
+    for i in range(20):
+        gif.seek(i)
+        assert np.array_equal(np.asarray(gif.convert("RGB")), frames[i]), i
+
+
 def test_captions_are_drawn_on_the_frame():
     frame = np.full((48, 64, 3), 200, np.uint8)
     out = vid.caption(frame, "t = 0.50 s")
