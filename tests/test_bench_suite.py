@@ -62,8 +62,9 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
 
     quick = load_suite("quick")
     tagged = {i for i, r in nocgym.ENVS.items() if "leaderboard" in r.tags}
-    fiducial = {i for i in tagged if "fiducial" in nocgym.ENVS[i].tags}
-    assert set(quick.envs) == tagged - fiducial and len(quick.tasks()) == 2 * len(quick.envs)
+    # The first command shows MPC against learned policies across the hardware gap.
+    assert set(quick.envs) <= tagged and set(quick.profiles) == {"ideal", "nominal", "harsh"}
+    assert {p.name for p in quick.policies} == {"mpc", "ppo", "reference", "zero"}
     board = load_suite("leaderboard")
     assert set(board.profiles) == {"nominal", "ideal"} and len(board.seeds) >= 10
     assert {p.name for p in board.policies} >= {"reference", "ppo", "sac", "zero"}

@@ -24,6 +24,12 @@ def _bounds(low: np.ndarray, high: np.ndarray) -> str:
     return ", ".join(f"[{a:g}, {b:g}]" for a, b in zip(low, high, strict=True))
 
 
+def _values(v: np.ndarray) -> str:
+    if np.all(v == v.flat[0]):
+        return f"{v.flat[0]:g} each"
+    return "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
+
+
 def env_page(env_id: str, frames: Path | None) -> str:
     """The Markdown page of ``env_id`` (``frames``: a frame strip to link, if any)."""
     import nocgym
@@ -42,13 +48,16 @@ def env_page(env_id: str, frames: Path | None) -> str:
         "by `nocgym leaderboard`.",
         "",
     ]
+    scaling = u.action_scaling
     if frames is not None:
         lines += [f"![frames]({frames.as_posix()})", ""]
     lines += [
         "## Action (default mode)",
         "",
         f"`action_mode = {u.action_mode!r}`: shape {tuple(space.shape)}, bounds "
-        f"{_bounds(space.low, space.high)}.",
+        f"{_bounds(space.low, space.high)}: normalized, 0 at the nominal command "
+        f"{_values(scaling.nominal)}, -1 and +1 at the physical limits "
+        f"{_bounds(scaling.low, scaling.high)} (the bounds with `action_units='physical'`).",
         "",
         "## Observation layout",
         "",

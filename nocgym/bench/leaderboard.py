@@ -19,12 +19,20 @@ from typing import Any
 
 from nocgym.bench.envdocs import write_env_pages
 from nocgym.bench.figures import learning_curves, score_vs_compute
+from nocgym.bench.gap import gap_table
 from nocgym.bench.metrics import CONFIDENCE, Estimate, Row, aggregate, overall
 from nocgym.bench.records import read_records
 from nocgym.bench.suite import record_key
 from nocgym.io import write_text_atomic
 
 TITLE = "nocgym leaderboard"
+GAP_TEXT = (
+    "Success rate of each policy as the simulated hardware gets real: `ideal` is the "
+    "off-the-shelf simulator (no actuator dynamics, delays or sensor effects), `nominal` "
+    "the robot's published hardware, `harsh` its worst case. A policy that holds only "
+    "in `ideal` would not hold on the robot (thesis Paper VI). Brackets: bootstrap "
+    "interval over seeds; parentheses: episodes."
+)
 
 
 def _ci(e: Estimate | None, scale: float = 1.0, fmt: str = ".3g") -> str:
@@ -303,6 +311,10 @@ def _markdown(rows, summary, refs, by_env, figures, curve_png, notes, ctx) -> st
     if rankings:
         lines += ["", "Ranking by IQM normalized score on the envs every policy ran on:", ""]
         lines += [f"- `{profile}`: {order}" for profile, order in rankings]
+    gap = gap_table(rows)
+    if gap:
+        lines += ["", "## Hardware gap", "", GAP_TEXT, ""]
+        lines += _md_table(*gap)
     if notes:
         lines += ["", "## Notes", "", notes]
     for env_id, env_rows in sorted(by_env.items()):
@@ -505,6 +517,14 @@ def _html(rows, summary, refs, by_env, figures, curve_png, notes, ctx) -> str:
                 for p, order in rankings
             )
             + "</ul>"
+        )
+    gap = gap_table(rows)
+    if gap:
+        header, body = gap
+        parts.append(
+            f"<h2>Hardware gap</h2><p>{html.escape(GAP_TEXT)}</p>"
+            + _html_table("gap", [[(h, c, c) for h, c in zip(header, line, strict=True)]
+                                  for line in body])
         )
     if notes:
         parts.append("<h2>Notes</h2>" + _notes_html(notes))
