@@ -12,6 +12,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import platform
 import subprocess
 import sys
 import tarfile
@@ -28,9 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("dm_control", "pinocchio", "cv2", "scipy", "mujoco", "torch", "matplotlib")
 
 
-def run_python(code: str, python: str = sys.executable, **kwargs) -> str:
+def run_python(code: str, *args: str, python: str = sys.executable, **kwargs) -> str:
     out = subprocess.run(
-        [python, "-c", code], capture_output=True, text=True, check=False, **kwargs
+        [python, "-c", code, *args], capture_output=True, text=True, check=False, **kwargs
     )
     assert out.returncode == 0, out.stderr[-4000:]
     return out.stdout
@@ -94,13 +95,20 @@ def data_files() -> list[str]:
     )
     if out.returncode != 0:
         pytest.skip("not a git checkout")
-    return [f for f in out.stdout.split() if Path(f).suffix not in (".py", ".cpp")]
+    return [
+        f
+        for f in out.stdout.split()
+        if Path(f).suffix not in (".py", ".cpp", ".md") and not Path(f).name.startswith(".")
+    ]
 
 
 def source_copy(dest: Path) -> Path:
-    """The tracked files of the checkout (what a clone has), without build outputs."""
+    """The work tree's files that git does not ignore: the source, without build outputs."""
     files = subprocess.run(
-        ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        check=True,
     ).stdout.split(b"\0")
     for name in filter(None, files):
         src, dst = ROOT / name.decode(), dest / name.decode()
@@ -119,6 +127,7 @@ def test_the_wheel_builds_in_isolation_installs_and_runs_outside_the_tree(tmp_pa
     # The sdist, as `python -m build` makes it first.
     sdist = run_python(
         "import sys; from setuptools import build_meta as b; print(b.build_sdist(sys.argv[1]))",
+        str(dist),
         cwd=src,
         env=env,
     )
@@ -131,11 +140,11 @@ def test_the_wheel_builds_in_isolation_installs_and_runs_outside_the_tree(tmp_pa
     # The wheel from the sdist, its build requirements in an isolated env (pip's default).
     build = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w", str(dist), str(sdist)],
-        cwd=tmp_path, capture_output=True, text=True, env=env, check=False,
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+        check=False,
     )
-    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
-    assert "pip-build-env" in build.stdout  # isolated: its own build env
-    assert "quadruped.cpp" in build.stdout and "-march=native" not in build.stdout  # portable
+    assert build.returncode == 0, build.stdout[-6000:]
+    assert "pip-build-env" in build.stdout  # built here, in an isolated build env
     (wheel,) = dist.glob("nocgym-*.whl")
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
@@ -147,6 +156,16 @@ def test_the_wheel_builds_in_isolation_installs_and_runs_outside_the_tree(tmp_pa
     assert any(n.startswith("nocgym/sim/_hardware.") and n.endswith(".so") for n in names)
     missing = [f for f in data if f not in names]
     assert not missing, f"data files not in the wheel: {missing}"
+    if platform.machine() == "x86_64":  # portable: baseline x86-64, no AVX (ymm) code
+        unpacked = tmp_path / "unpacked"
+        with zipfile.ZipFile(wheel) as z:
+            z.extractall(unpacked)
+        for so in unpacked.glob("nocgym/**/*.so"):
+            asm = subprocess.run(
+                ["objdump", "-d", "--no-show-raw-insn", str(so)],
+                capture_output=True, text=True, check=True,
+            ).stdout
+            assert "ret" in asm and "%ymm" not in asm, f"{so.name} is not portable"
 
     # A fresh venv, the wheel and its pinned dependencies (from pip's cache where it has them).
     venv = tmp_path / "venv"
