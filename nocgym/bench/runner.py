@@ -216,21 +216,10 @@ def _local(tasks: list[Task], workers: int) -> Iterator[dict[str, Any]]:
 def _ray(
     tasks: list[Task], workers: int, address: str | None, on_init: Callable[[], None]
 ) -> Iterator[dict[str, Any]]:
-    try:
-        import ray
-    except ImportError:
-        raise ValueError("the ray backend needs Ray: pip install 'nocgym[ray]'") from None
-    started_here = not ray.is_initialized()
+    from nocgym.cluster import connect_ray
+
+    ray, started_here = connect_ray(workers, address)
     if started_here:
-        if address is None:
-            ray.init(
-                num_cpus=workers,
-                include_dashboard=False,
-                log_to_driver=False,
-                configure_logging=False,
-            )
-        else:
-            ray.init(address=address, log_to_driver=False, configure_logging=False)
         on_init()  # ray.init put its own SIGTERM handler in place of the run's
     remote = ray.remote(num_cpus=1, max_retries=0)(run_task)
     pending = []

@@ -81,9 +81,8 @@ def _files(run: Run, out: Path) -> dict[str, bytes]:
     return {str(p.relative_to(out)): p.read_bytes() for p in order}
 
 
-def _train_task(run: Run, out: str, workers: int) -> tuple[dict[str, Any], dict[str, bytes]]:
-    """A sweep's unit of work (in a Ray worker): trains ``run``, returns meta and files."""
-    meta = train(
+def _train_run(run: Run, out: str | Path, workers: int, progress: bool) -> dict[str, Any]:
+    return train(
         run.algo,
         run.env_id,
         profile=run.profile,
@@ -91,43 +90,26 @@ def _train_task(run: Run, out: str, workers: int) -> tuple[dict[str, Any], dict[
         overrides=run.overrides,
         out=out,
         workers=workers,
-        progress=False,
+        progress=progress,
     )
-    return meta, _files(run, Path(out))
+
+
+def _train_task(run: Run, out: str, workers: int) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """A sweep's unit of work (in a Ray worker): trains ``run``, returns meta and files."""
+    return _train_run(run, out, workers, False), _files(run, Path(out))
 
 
 def _local(runs: list[Run], out: Path, workers: int, progress: bool) -> Iterator[dict]:
     for run in runs:
-        yield train(
-            run.algo,
-            run.env_id,
-            profile=run.profile,
-            seed=run.seed,
-            overrides=run.overrides,
-            out=out,
-            workers=workers,
-            progress=progress,
-        )
+        yield _train_run(run, out, workers, progress)
 
 
 def _ray(
     runs: list[Run], out: Path, workers: int, address: str | None, cpus_per_run: int
 ) -> Iterator[dict]:
-    try:
-        import ray
-    except ImportError:
-        raise ValueError("the ray backend needs Ray: pip install 'nocgym[ray]'") from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        if address is None:
-            ray.init(
-                num_cpus=workers,
-                include_dashboard=False,
-                log_to_driver=False,
-                configure_logging=False,
-            )
-        else:
-            ray.init(address=address, log_to_driver=False, configure_logging=False)
+    from nocgym.cluster import connect_ray
+
+    ray, started_here = connect_ray(workers, address)
     remote = ray.remote(num_cpus=cpus_per_run, max_retries=0)(_train_task)
     try:
         pending = [remote.remote(run, str(out.resolve()), cpus_per_run) for run in runs]
