@@ -37,8 +37,9 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
     progress = ``motion_share`` x cumulative motion + (1 - ``motion_share``) x elapsed
     time (both scaled to [0, 1]), so a burst of motion spans more stretches than a quiet
     spell; each stretch gives its frame of fastest motion (the middle one where nothing
-    moves). With ``keep_last`` the last frame is the last one (an episode that ended:
-    the fall, the crash). All the frames when there are no more than ``count``.
+    moves), at least half a stretch after the frame before. With ``keep_last`` the last
+    frame is the last one (an episode that ended: the fall, the crash). All the frames
+    when there are no more than ``count``.
     """
     times, activity = np.asarray(times, float), np.asarray(activity, float)
     if times.shape != activity.shape or times.ndim != 1 or times.size == 0:
@@ -71,6 +72,10 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
         inside = inside[(inside > chosen[-1]) & (inside < last)]
         if inside.size == 0:
             continue
+        # half a stretch from the last pick: two stretches' peaks at their common edge
+        # would show one moment twice
+        apart = inside[progress[inside] >= progress[chosen[-1]] + (hi - lo) / 2]
+        inside = apart if apart.size else inside
         if rate[inside].max() <= 1e-12:  # nothing moves: the middle of the stretch
             i = inside[np.argmin(np.abs(progress[inside] - (lo + hi) / 2))]
         else:

@@ -41,6 +41,14 @@ def test_periodic_events_are_caught_in_the_act_not_between():
     assert all(mid_jump), times[picked]
 
 
+def test_one_moment_is_not_shown_twice():
+    times = np.linspace(0.0, 10.0, 201)
+    # a single burst of motion at 5 s, the edge between two stretches of time
+    activity = np.where(times >= 5.0, 1.0, 0.0) + 1e-3 * times
+    t = times[pick_frames(times, activity, 3, motion_share=0.0)]
+    assert 4.9 < t[1] <= 5.0 and t[2] >= t[1] + 2.5  # half a stretch later
+
+
 def test_every_index_once_even_when_everything_happens_at_once():
     times = np.linspace(0.0, 1.0, 8)
     activity = np.r_[0.0, np.full(7, 1.0)]  # all the motion in the first interval
