@@ -18,6 +18,12 @@ hard limits in every rollout (the thesis's saturation).
 A solve returns a ``Solution``: the time-varying affine policy
 ``u = u[k] + K[k] (x - x[k])``, the trajectories and diagnostics. Python calls the
 compiled solver once per solve; every per-node loop runs in C++.
+
+Every solver loop is bounded: a solve runs at most ``max_iterations`` iterations, each
+with at most ``max_line_search`` trial steps (the smallest step is
+``alpha_decay ** -(max_line_search - 1)``, 1/512 by default; no descent there ends the
+solve), over ``horizon`` nodes of ``substeps`` integrator steps; the DARE of the LQR
+stops after 100 doubling steps; ``predict`` runs at most the horizon.
 """
 
 from __future__ import annotations
@@ -239,8 +245,15 @@ class OptimalControlProblem:
         self.solver.shift(int(nodes))
 
     def predict(self, x0: Any, duration: float) -> np.ndarray:
-        """The state after running the current policy ``duration`` s from ``x0``."""
-        return self.solver.predict(np.asarray(x0, dtype=np.float64), float(duration))
+        """The state after running the current policy ``duration`` s from ``x0``;
+        ``duration`` in [0, horizon x dt] (at most the horizon's integrator steps)."""
+        duration = float(duration)
+        span = self.horizon * self.dt
+        if not 0.0 <= duration <= span * (1 + 1e-12):
+            raise ValueError(
+                f"predict: duration must be in [0, {span:g}] s (the horizon), got {duration!r}"
+            )
+        return self.solver.predict(np.asarray(x0, dtype=np.float64), duration)
 
     def solution(self, info: dict[str, Any]) -> Solution:
         s = self.solver

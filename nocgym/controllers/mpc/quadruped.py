@@ -110,6 +110,13 @@ class QuadrupedTask:
         self._yaw: float | None = None
         self._ground: np.ndarray | None = None
         self._anchor: np.ndarray | None = None  # reference x, y, yaw
+        # The measured state the action's PD bound is taken at: standing until measured.
+        self._last_state = self.model_state_reference()
+        self._last_state[2] = self.spec.standing_height
+
+    def skip(self) -> None:
+        """A control step without a (valid) measurement: only the clock advances."""
+        self._steps += 1
 
     def state(self, obs: np.ndarray) -> tuple[np.ndarray, float]:
         s = self.slices
@@ -123,6 +130,8 @@ class QuadrupedTask:
             obs[s["base_angular_velocity"]],
             obs[s["joint_velocity"]],
         )
+        if not np.isfinite(x).all():  # rejected by the policy: keep the estimates
+            return x, t
         if self._yaw is None:
             self._yaw = float(x[YAW])
         self._yaw = x[YAW] = near(float(x[YAW]), self._yaw)
