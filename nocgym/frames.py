@@ -37,7 +37,10 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
     progress = ``motion_share`` x cumulative motion + (1 - ``motion_share``) x elapsed
     time (both scaled to [0, 1]), so a burst of motion spans more stretches than a quiet
     spell; each stretch gives its frame of fastest motion (the middle one where nothing
-    moves), at least half a stretch after the frame before. With ``keep_last`` the last
+    moves), at least half a stretch (and a quarter of the episode's length over the
+    stretches) after the frame before; stretches left without a frame (a jolt within one
+    step) give their place to the frames farthest in time from the others. With
+    ``keep_last`` the last
     frame is the last one (an episode that ended: the fall, the crash). All the frames
     when there are no more than ``count``.
     """
@@ -67,6 +70,7 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
     last = n - 1 if keep_last else n  # frames the stretches choose from: 1 .. last - 1
     chosen = [0]
     edges = np.linspace(0.0, 1.0, slots + 1)
+    gap = (times[-1] - times[0]) / (4 * max(slots, 1))  # and a quarter of a time stretch
     for lo, hi in itertools.pairwise(edges):
         inside = np.flatnonzero((progress > lo) & (progress <= hi))
         inside = inside[(inside > chosen[-1]) & (inside < last)]
@@ -74,8 +78,11 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
             continue
         # half a stretch from the last pick: two stretches' peaks at their common edge
         # would show one moment twice
-        apart = inside[progress[inside] >= progress[chosen[-1]] + (hi - lo) / 2]
-        inside = apart if apart.size else inside
+        apart = inside[(progress[inside] >= progress[chosen[-1]] + (hi - lo) / 2)
+                       & (times[inside] >= times[chosen[-1]] + gap)]
+        if apart.size == 0:
+            continue
+        inside = apart
         if rate[inside].max() <= 1e-12:  # nothing moves: the middle of the stretch
             i = inside[np.argmin(np.abs(progress[inside] - (lo + hi) / 2))]
         else:
@@ -83,9 +90,12 @@ def pick_frames(times: np.ndarray, activity: np.ndarray, count: int,
         chosen.append(int(i))
     if keep_last:
         chosen.append(n - 1)
-    # a burst within one step can leave a stretch empty: the fastest frames left fill in
-    spare = [i for i in np.argsort(-rate, kind="stable") if i not in chosen and i < last]
-    chosen += spare[: count - len(chosen)]
+    # a burst within one step leaves stretches empty: the frames farthest in time from
+    # those chosen fill in
+    while len(chosen) < count:
+        free = np.setdiff1d(np.arange(n), chosen)
+        far = np.min(np.abs(times[free][:, None] - times[chosen][None, :]), axis=1)
+        chosen.append(int(free[np.argmax(far)]))
     return np.asarray(sorted(chosen))
 
 

@@ -17,8 +17,9 @@ def test_frames_crowd_where_things_move_and_start_at_the_start():
     activity = np.clip(times - 4.0, 0.0, 1.0)
     picked = pick_frames(times, activity, 6)
     assert picked[0] == 0 and np.all(np.diff(picked) > 0) and len(picked) == 6
-    inside = np.sum((times[picked] > 4.0) & (times[picked] <= 5.0))
-    assert inside >= 3  # a tenth of the time, more than half of the frames
+    inside = np.sum((times[picked] >= 4.0) & (times[picked] <= 5.0))
+    assert inside >= 3  # a tenth of the time, half of the frames
+    assert np.diff(times[picked]).min() >= 10.0 / (4 * 5) - 1e-9  # yet apart in time
     # with nothing moving, the middles of equal stretches of time
     even = pick_frames(times, np.zeros_like(times), 5)
     assert times[even] == pytest.approx([0.0, 1.25, 3.75, 6.25, 8.75], abs=0.06)
@@ -47,6 +48,10 @@ def test_one_moment_is_not_shown_twice():
     activity = np.where(times >= 5.0, 1.0, 0.0) + 1e-3 * times
     t = times[pick_frames(times, activity, 3, motion_share=0.0)]
     assert 4.9 < t[1] <= 5.0 and t[2] >= t[1] + 2.5  # half a stretch later
+    # a settling jolt right at the start: the next frame is not a copy of the first
+    jolt = np.where(times > 0.0, 1.0, 0.0) + 1e-3 * times
+    t = times[pick_frames(times, jolt, 6)]
+    assert t[1] >= 10.0 / (4 * 5)
 
 
 def test_every_index_once_even_when_everything_happens_at_once():
