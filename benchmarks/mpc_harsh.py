@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import json
 import os
 import sys
 import time
@@ -183,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ablation", action="store_true",
                    help="also nominal + each harsh element, and harsh and nominal")
     p.add_argument("--cost", choices=["published", "plain"], default="published")
+    p.add_argument("--profile", default="harsh", help="the profile of the main rows")
     p.add_argument("--out", default=str(RESULTS))
     args = p.parse_args(argv)
     from nocgym.io import write_json_atomic
@@ -194,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     cases = []
     for env_id in envs:
         cost = PLAIN[_robot(env_id)] if args.cost == "plain" else None
-        cases.append((env_id, "harsh", "harsh", cost))
+        cases.append((env_id, args.profile, args.profile, cost))
         if args.ablation:
             cases.append((env_id, "nominal", "nominal", cost))
             for label, table in element_profiles(_robot(env_id)).items():
@@ -202,15 +204,22 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(args.seeds))
     start = time.perf_counter()
     rows = run_cases(cases, seeds, args.jobs)
+    command = "nice -n 10 .venv/bin/python -m benchmarks.mpc_harsh " + " ".join(
+        argv if argv is not None else sys.argv[1:])
+    for row in rows:
+        row["command"] = command.strip()
+    # Rows of other runs (other robots, the ablation) stay; the same case is replaced.
+    out = Path(args.out)
+    old = json.loads(out.read_text())["rows"] if out.exists() else []
+    key = lambda r: (r["env_id"], r["profile"], json.dumps(r["cost"], sort_keys=True))  # noqa: E731
+    new = {key(r) for r in rows}
     record = {
-        "command": "nice -n 10 .venv/bin/python -m benchmarks.mpc_harsh " + " ".join(
-            argv if argv is not None else sys.argv[1:]),
         "seeds": seeds,
         "load_average": [round(v, 2) for v in os.getloadavg()],
         "wall_s": round(time.perf_counter() - start, 1),
-        "rows": rows,
+        "rows": [r for r in old if key(r) not in new] + rows,
     }
-    write_json_atomic(Path(args.out), record)
+    write_json_atomic(out, record)
     print(f"wrote {args.out}")
     return 0
 
