@@ -70,9 +70,10 @@ class HexrotorTask:
     table: the nominal mass, inertia and rotor allocation; the rotor speed lag
     (``tau_rise``, ``tau_fall``) and the motion-capture latency (the middle of its range:
     the estimator predicts over it). With ``actuator_lag`` the rotor thrusts that act are
-    six more states (``ActuatorLagModel``, a first-order thrust lag with the rise and
-    fall constants), run open loop from the commands at the physics rate, and the
-    estimator is fed those thrusts instead of the commanded ones. With ``disturbance``
+    six more states (``ActuatorLagModel``, a first-order thrust lag with the mean of the
+    rise and fall constants), the estimator tracks them open loop from the commands at
+    the physics rate (with both constants), and is fed those thrusts instead of the
+    commanded ones. With ``disturbance``
     an ``AccelerationObserver`` estimates a constant world-frame acceleration from the
     velocity prediction error, and the model adds it (``BiasedModelHexrotor``). With
     ``command_delay`` > 0 the start state is carried over that many seconds with the
@@ -126,9 +127,12 @@ class HexrotorTask:
             )
             self._biased = model = _nmpc.BiasedModelHexrotor(model)
         if self.lag:
-            model = _nmpc.ActuatorLagModelHexrotor(
-                model, np.full(6, spec.tau_rise), np.full(6, spec.tau_fall)
-            )
+            # One time constant in the prediction, the mean of rise and fall: a smooth lag
+            # that iLQR converges on in two or three iterations, where switching between
+            # the two constants took it to its iteration cap. The estimator's rotor
+            # tracker keeps both.
+            tau = np.full(6, 0.5 * (spec.tau_rise + spec.tau_fall))
+            model = _nmpc.ActuatorLagModelHexrotor(model, tau, tau)
         self.model = model
         self.rotors = (
             RotorLag(spec.tau_rise, spec.tau_fall, spec.physics_dt, spec.control_dt, spec.k_n)
