@@ -30,8 +30,9 @@ def _values(v: np.ndarray) -> str:
     return "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
 
 
-def env_page(env_id: str, frames: Path | None) -> str:
-    """The Markdown page of ``env_id`` (``frames``: a frame strip to link, if any)."""
+def env_page(env_id: str, frames: Path | None, videos: dict[str, Path] | None = None) -> str:
+    """The Markdown page of ``env_id``: ``frames`` a frame strip to show, ``videos``
+    animated pictures by policy name (``nocgym video``), if there are any."""
     import nocgym
 
     reg = nocgym.ENVS[env_id]
@@ -49,6 +50,13 @@ def env_page(env_id: str, frames: Path | None) -> str:
         "",
     ]
     scaling = u.action_scaling
+    if videos:  # side by side, one column per policy
+        lines += [
+            "| " + " | ".join(videos) + " |",
+            "|" + "---|" * len(videos),
+            "| " + " | ".join(f"![{p}]({v.as_posix()})" for p, v in videos.items()) + " |",
+            "",
+        ]
     if frames is not None:
         lines += [f"![frames]({frames.as_posix()})", ""]
     lines += [
@@ -71,7 +79,20 @@ def env_page(env_id: str, frames: Path | None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_env_pages(out: Path, frames_dir: Path = Path("docs/img")) -> dict[str, Path]:
+PICTURES = Path("docs/img")  # strips and animated pictures (``nocgym video docs/img``)
+
+
+def videos_of(env_id: str, relative_to: Path, pictures: Path = PICTURES) -> dict[str, Path]:
+    """The animated pictures of ``env_id`` by policy, as paths relative to a folder."""
+    name = env_id.split("/")[-1]
+    return {
+        policy: Path(os.path.relpath(gif, relative_to))
+        for policy in ("reference", "mpc")
+        if (gif := pictures / f"{name}-{policy}.gif").is_file()
+    }
+
+
+def write_env_pages(out: Path, frames_dir: Path = PICTURES) -> dict[str, Path]:
     """Writes ``out/<name>.md`` for every registered env; returns id -> page."""
     import nocgym
 
@@ -80,5 +101,6 @@ def write_env_pages(out: Path, frames_dir: Path = Path("docs/img")) -> dict[str,
         name = env_id.split("/")[-1]
         strip = frames_dir / f"{name}.png"
         rel = Path(os.path.relpath(strip, out)) if strip.is_file() else None
-        pages[env_id] = write_text_atomic(out / f"{name}.md", env_page(env_id, rel))
+        page = env_page(env_id, rel, videos_of(env_id, out, frames_dir))
+        pages[env_id] = write_text_atomic(out / f"{name}.md", page)
     return pages

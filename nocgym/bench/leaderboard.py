@@ -17,7 +17,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from nocgym.bench.envdocs import write_env_pages
+from nocgym.bench.envdocs import videos_of, write_env_pages
 from nocgym.bench.figures import learning_curves, score_vs_compute
 from nocgym.bench.gap import gap_table
 from nocgym.bench.metrics import CONFIDENCE, Estimate, Row, aggregate, overall
@@ -270,6 +270,7 @@ def write_leaderboard(
         "absent": _absent(rows),
         "pages": pages,
         "rel": lambda p: p.relative_to(out).as_posix(),
+        "videos": {env_id: videos_of(env_id, out) for env_id in by_env},
     }
     written.append(
         write_text_atomic(
@@ -319,7 +320,11 @@ def _markdown(rows, summary, refs, by_env, figures, curve_png, notes, ctx) -> st
         lines += ["", "## Notes", "", notes]
     for env_id, env_rows in sorted(by_env.items()):
         ordered = _sort_rows(env_rows)
-        lines += ["", f"## {env_id}", "", f"![score vs compute]({ctx['rel'](figures[env_id])})", ""]
+        lines += ["", f"## {env_id}", ""]
+        videos = ctx["videos"].get(env_id, {})
+        if videos:
+            lines += [" ".join(f"![{p}]({v.as_posix()})" for p, v in videos.items()), ""]
+        lines += [f"![score vs compute]({ctx['rel'](figures[env_id])})", ""]
         if env_id in ctx["pages"]:
             lines += [
                 f"Task, observation and action layout: [{env_id.split('/')[-1]}]"
@@ -522,7 +527,7 @@ def _html(rows, summary, refs, by_env, figures, curve_png, notes, ctx) -> str:
     if gap:
         header, body = gap
         parts.append(
-            f"<h2>Hardware gap</h2><p>{html.escape(GAP_TEXT)}</p>"
+            f"<h2>Hardware gap</h2><p>{_inline(GAP_TEXT)}</p>"
             + _html_table("gap", [[(h, c, c) for h, c in zip(header, line, strict=True)]
                                   for line in body])
         )
@@ -533,6 +538,11 @@ def _html(rows, summary, refs, by_env, figures, curve_png, notes, ctx) -> str:
         cols = [_env_columns(r, refs.get((r.env_id, r.profile))) for r in ordered]
         parts += [
             f"<h2 id='env{i}'>{html.escape(env_id)}</h2>",
+            *(
+                f"<img alt='{html.escape(p)} on {html.escape(env_id)}' title='{html.escape(p)}' "
+                f"src='{html.escape(v.as_posix())}'>"
+                for p, v in ctx["videos"].get(env_id, {}).items()
+            ),
             f"<img alt='score vs compute of {html.escape(env_id)}' "
             f"src='{ctx['rel'](figures[env_id])}'>",
         ]
