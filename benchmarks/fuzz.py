@@ -365,7 +365,7 @@ class Fuzzer:
             ("mpc_cost", list(MPC_ENVS), self.mpc_costs),
         ]
         for kind, ids, fn in plans:
-            per_id = max(1, budget.get(kind, 0) // len(ids))
+            per_id = max(1, -(-budget.get(kind, 0) // len(ids)))  # rounded up
             if not budget.get(kind):
                 continue
             for env_id in ids:

@@ -144,7 +144,8 @@ HOVER_BAD = [
     ({"solver": {"horizon": 0.0}}, "solver.horizon", "> 0"),
     ({"solver": {"horizon": 0.004}}, "solver.horizon", "at least one solver.dt"),
     ({"solver": {"horizon": 1e9}}, "solver.horizon", "1000 nodes"),
-    ({"solver": {"dt": 0.0}}, "solver.dt", "> 0"),
+    ({"solver": {"dt": 0.0}}, "solver.dt", ">= 1e-05"),
+    ({"solver": {"dt": 1e-320}}, "solver.dt", ">= 1e-05"),
     ({"solver": {"dt": np.inf}}, "solver.dt", "finite"),
     ({"solver": {"tolerance": np.nan}}, "solver.tolerance", "finite"),
     ({"solver": {"tolerance": -1.0}}, "solver.tolerance", ">= 0"),
@@ -156,7 +157,7 @@ HOVER_BAD = [
     ({"solver": {"substeps": 20, "horizon": 3.0}}, "solver.substeps", "2000 integrator steps"),
     ({"solver": {"resolve_every": 10**6}}, "solver.resolve_every", "solver.horizon"),
     ({"solver": {"method": "newton"}}, "solver.method", "'ilqr', 'gnms'"),
-    ({"solver": {"dt": -0.01}}, "solver.dt", "> 0"),
+    ({"solver": {"dt": -0.01}}, "solver.dt", ">= 1e-05"),
 ]
 
 
@@ -202,7 +203,7 @@ def test_every_published_cost_file_is_within_the_bounds():
 def test_ocp_prediction_is_bounded_by_the_horizon():
     policy = MPCPolicy("nocgym/Hexrotor-Hover-v0")
     ocp: OptimalControlProblem = policy.ocp
-    x = np.zeros(12)
+    x = np.zeros(policy.task.model.nx)  # with the rotor lag states
     with pytest.raises(ValueError, match=r"duration.*\[0, 1\.5\]"):
         ocp.predict(x, 1e9)
     with pytest.raises(ValueError, match="duration"):

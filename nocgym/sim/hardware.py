@@ -228,7 +228,8 @@ class SensorModel:
         if self.rate is not None:
             checks.real(self.rate, "sensor rate", *checks.SENSOR_RATES, unit="Hz")
         if self.counts_per_unit is not None:
-            checks.positive(self.counts_per_unit, "sensor counts_per_unit", 1e9)
+            # A count is at most 1e6 units wide (finer than 1e-9: see quantum).
+            checks.real(self.counts_per_unit, "sensor counts_per_unit", 1e-6, 1e9)
         if (self.adc_bits is None) != (self.adc_range is None):
             raise ValueError("sensor adc_bits and adc_range go together")
         if self.adc_bits is not None:

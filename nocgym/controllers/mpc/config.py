@@ -12,7 +12,7 @@ naming the key and its bound. This is the one place the cost parameters are vali
 - ``cost.Q``, ``cost.H`` (diagonals): positive semi-definite, entries in [0, 1e9];
   ``cost.R``, ``cost.Q_lqr``: positive definite, entries in (0, 1e9] (the LQR of the
   terminal cost needs both); exactly one of ``cost.Q_lqr`` and ``cost.H``;
-- ``solver.dt`` > 0; ``solver.horizon`` > 0 and at least one ``solver.dt``, at most
+- ``solver.dt`` in [1e-5, 1] s; ``solver.horizon`` > 0 and at least one ``solver.dt``, at most
   ``MAX_NODES`` nodes; ``solver.substeps`` in [1, ``MAX_SUBSTEPS``] with at most
   ``MAX_STEPS`` integrator steps over the horizon (nodes x substeps);
   ``solver.max_iterations`` in [1, ``MAX_ITERATIONS``]; ``solver.tolerance`` >= 0;
@@ -195,7 +195,8 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     if c and ("Q_lqr" in c) == ("H" in c):
         raise ValueError("the cost needs exactly one of cost.Q_lqr and cost.H")
     if "dt" in s:
-        _bound("solver.dt", s["dt"], 0.0, None, True)
+        # 10 us to 1 s between nodes: a smaller step only overflows the node count.
+        _bound("solver.dt", s["dt"], 1e-5, 1.0, False)
     if "horizon" in s:
         _bound("solver.horizon", s["horizon"], 0.0, None, True)
     if "dt" in s and "horizon" in s:
