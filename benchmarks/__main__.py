@@ -7,8 +7,11 @@ from benchmarks import (
     ekf_accuracy,
     env_realtime,
     env_step,
+    fuzz,
     gait_discovery,
     import_time,
+    mpc_bad_observation,
+    mpc_harsh,
     mpc_quadruped_tasks,
     mpc_tasks,
     nmpc_derivatives,
@@ -19,6 +22,7 @@ from benchmarks import (
     quadruped_realtime,
     quadruped_reference,
     reference_controllers,
+    rl_throughput,
     runner_overhead,
     runner_ray_scaling,
 )
@@ -47,6 +51,12 @@ def main() -> int:
         runner_ray_scaling.main(quick=args.quick),
         ekf.main(quick=args.quick),
         ekf_accuracy.main(quick=args.quick),
+        bool(rl_throughput.main(quick=args.quick)),
+        fuzz.main(quick=args.quick),
+        # Command-line benchmarks: 0 is success.
+        mpc_harsh.main(["--seeds", "2"] if args.quick else []) == 0,
+        mpc_bad_observation.main(["--seeds", "1"] if args.quick else []) == 0,
+        mpc_bad_observation.main(["--worst"]) == 0,
     ]
     return 0 if all(ok) else 1
 
