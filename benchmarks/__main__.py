@@ -53,9 +53,15 @@ def main() -> int:
         ekf_accuracy.main(quick=args.quick),
         bool(rl_throughput.main(quick=args.quick)),
         fuzz.main(quick=args.quick),
-        # Command-line benchmarks: 0 is success.
-        mpc_harsh.main(["--seeds", "2"] if args.quick else []) == 0,
-        mpc_bad_observation.main(["--seeds", "1"] if args.quick else []) == 0,
+        # Command-line benchmarks: 0 is success; a quick run keeps the published figures.
+        mpc_harsh.main(
+            ["--seeds", "2", "--out", "out/bench/mpc_harsh_quick.json"] if args.quick else []
+        ) == 0,
+        mpc_bad_observation.main(
+            ["--seeds", "1", "--out", "out/bench/mpc_bad_observation_quick.json"]
+            if args.quick
+            else []
+        ) == 0,
         mpc_bad_observation.main(["--worst"]) == 0,
     ]
     return 0 if all(ok) else 1
