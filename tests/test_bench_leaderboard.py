@@ -148,20 +148,25 @@ PUBLISHED = Path(__file__).resolve().parents[1] / "leaderboards"
 
 
 @pytest.mark.skipif(not (PUBLISHED / "README.md").is_file(), reason="no published leaderboard yet")
-def test_the_published_leaderboard_is_what_the_committed_records_give(tmp_path, monkeypatch):
+def test_the_published_leaderboard_is_what_the_committed_records_give(monkeypatch):
+    import tempfile
+
     from nocgym.bench.leaderboard import write_leaderboard
 
     monkeypatch.chdir(PUBLISHED.parent)
-    write_leaderboard(
-        "leaderboards/records",
-        tmp_path,
-        curves="leaderboards/training",
-        notes="leaderboards/NOTES.md",
-    )
-    for name in ("README.md", "index.html"):
-        assert (tmp_path / name).read_text() == (PUBLISHED / name).read_text(), (
-            f"leaderboards/{name} is out of date: run `nocgym leaderboard`"
+    # Beside leaderboards/, so that its links to docs/img read the same.
+    with tempfile.TemporaryDirectory(dir=PUBLISHED.parent, prefix=".leaderboard-") as out:
+        out = Path(out)
+        write_leaderboard(
+            "leaderboards/records",
+            out,
+            curves="leaderboards/training",
+            notes="leaderboards/NOTES.md",
         )
+        for name in ("README.md", "index.html"):
+            assert (out / name).read_text() == (PUBLISHED / name).read_text(), (
+                f"leaderboards/{name} is out of date: run `nocgym leaderboard`"
+            )
 
 
 class _Structure(HTMLParser):

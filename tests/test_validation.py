@@ -30,6 +30,7 @@ CASES = [
     ({"profile": {"sensors": {"position": {"quantum": 1e-320}}}}, "sensor quantum"),
     ({"profile": {"sensors": {"position": {"rate": 1e-6}}}}, "sensor rate"),
     ({"profile": {"sensors": {"position": {"counts_per_unit": 2e-311}}}}, "counts_per_unit"),
+    ({"profile": {"sensors": {"force": {"adc_range": 2.2e-308}}}}, "adc_range"),
     ({"profile": {"sensors": {"position": {"noise_std": math.inf}}}}, "sensor noise_std"),
     ({"profile": {"setpoint_delay": 1e5}}, "delay"),
     ({"profile": {"setpoint_delay": [0.0, math.nan]}}, "delay"),

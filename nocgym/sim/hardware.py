@@ -236,7 +236,8 @@ class SensorModel:
             bits = self.adc_bits
             if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 32:
                 raise ValueError(f"sensor adc_bits must be a whole number in [1, 32], got {bits!r}")
-            checks.positive(self.adc_range, "sensor adc_range", checks.MAX_MAGNITUDE)
+            # At least 1e-6 units of span: a narrower one overflows the counts.
+            checks.real(self.adc_range, "sensor adc_range", 1e-6, checks.MAX_MAGNITUDE)
         if (
             sum(
                 x is not None and x != 0
