@@ -78,7 +78,9 @@ class ActionScaling:
         a = np.asarray(action, dtype=np.float64)
         if not self.normalized:
             return a
-        return self.nominal + a * np.where(a >= 0.0, self._up, self._down)
+        u = a * np.where(a >= 0.0, self._up, self._down)
+        u += self.nominal
+        return u
 
     def to_env(self, command: np.ndarray) -> np.ndarray:
         """The action that commands ``command`` (physical units) in this env's units."""

@@ -293,17 +293,17 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         # Validation and clipping first: a refused action must not move the task on.
         beyond = False
         if self._scaling.normalized:
-            bad = np.flatnonzero(~np.isfinite(a))
-            if bad.size:
-                i = int(bad[0])
-                raise ValueError(f"action contains NaN or inf at index {i} (value {a[i]})")
-            beyond = bool(np.any(np.abs(a) > 1.0))
-            # Clipped twice: at +-1, and again at the limits against rounding.
-            a = np.clip(
-                self._scaling.to_physical(np.clip(a, -1.0, 1.0)),
-                self._action_low,
-                self._action_high,
-            )
+            # Few numpy calls on this per-step path; NaN fails "<= 1" and is refused below.
+            if not np.abs(a).max(initial=0.0) <= 1.0:
+                bad = np.flatnonzero(~np.isfinite(a))
+                if bad.size:
+                    i = int(bad[0])
+                    raise ValueError(f"action contains NaN or inf at index {i} (value {a[i]})")
+                beyond = True
+                a = np.clip(a, -1.0, 1.0)
+            a = self._scaling.to_physical(a)
+            # Against rounding at +-1: the command stays within the limits.
+            np.clip(a, self._action_low, self._action_high, out=a)
         action = self._action  # valid until the next step
         clipped = self._loop.set_action(a, action) or beyond
         self._before_physics()
