@@ -91,7 +91,9 @@ def test_a_stopped_run_ends_its_workers_says_one_line_and_resumes_exactly(
         assert proc.poll() is None, proc.stderr.read().decode()
         kids = children(proc.pid, deep=True)
         if backend == "local":
-            assert len(kids) == 3  # two workers and the resource tracker
+            # Two workers and the resource tracker, and at times a short-lived process a
+            # worker starts: every one of them must be gone after the signal (below).
+            assert len(kids) >= 3
         started = time.monotonic()
         (os.killpg if group else os.kill)(proc.pid, sig)
         _, err = proc.communicate(timeout=10)  # EOF: no worker holds the pipes any more
