@@ -1,11 +1,10 @@
-"""rl-zoo3 hyperparameter files: generated from the TOML files, in rl-zoo3's schema.
-
-rl-zoo3 itself is not installed (its pins conflict with the project's constraints), so
-these tests check the files against the schema its ExperimentManager reads, and build
-an SB3 model from one entry the way it does.
+"""rl-zoo3 hyperparameter files: generated from the TOML files, in rl-zoo3's schema,
+and read by rl-zoo3's own training script (the ``zoo`` extra installs it).
 """
 
 import inspect
+import subprocess
+import sys
 
 import gymnasium as gym
 import pytest
@@ -49,25 +48,29 @@ def test_every_env_id_has_an_entry_with_only_keys_rl_zoo3_or_sb3_reads(algo):
         assert entry["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
 
 
-def test_an_entry_builds_and_trains_an_sb3_model_as_rl_zoo3_would():
-    from importlib import import_module
-
+def test_rl_zoo3_trains_a_nocgym_env_from_the_shipped_file_and_the_result_loads(tmp_path):
+    """The documented command, with a small budget and fewer env copies."""
+    from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
-    from torch import nn
 
-    entry = dict(yaml.safe_load(zoo_file("ppo").read_text())["nocgym/Hexrotor-Hover-v0"])
-    module, name = entry.pop("env_wrapper").rsplit(".", 1)
-    wrapper = getattr(import_module(module), name)
-    env_kwargs = entry.pop("env_kwargs")
-    n_envs = entry.pop("n_envs")
-    entry.pop("n_timesteps")
-    normalize = {**entry.pop("normalize"), "gamma": entry["gamma"]}
-    policy_kwargs = eval(entry.pop("policy_kwargs"), {"nn": nn})
-    venv = VecNormalize(make_vec_env(lambda: gym.make("nocgym/Hexrotor-Hover-v0", **env_kwargs),
-                                     n_envs=2, wrapper_class=wrapper), **normalize)
-    assert n_envs >= 2
-    entry.update(n_steps=32, batch_size=64)
-    model = _algo_class("ppo")(env=venv, policy_kwargs=policy_kwargs, device="cpu", **entry)
-    model.learn(64)
-    assert model.num_timesteps >= 64
+    from nocgym.rl.wrappers import UnitActions
+
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "nocgym/Joint-v0",
+           "--gym-packages", "nocgym", "--conf-file", str(zoo_file("ppo")), "-n", "512",
+           "--log-folder", str(tmp_path), "--eval-freq", "-1", "--seed", "0",
+           "--hyperparams", "n_envs:2", "n_steps:128", "batch_size:64"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    (run,) = (tmp_path / "ppo").iterdir()
+    # rl-zoo3 writes the settings it used as a pickled OrderedDict: our own file, just written
+    used = dict(yaml.unsafe_load((run / "nocgym-Joint-v0" / "config.yml").read_text()))
+    assert used["gamma"] == 0.995  # the env's own entry was read, not rl-zoo3's defaults
+    assert used["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
+    venv = make_vec_env(lambda: gym.make("nocgym/Joint-v0"), n_envs=1, wrapper_class=UnitActions)
+    venv = VecNormalize.load(str(run / "nocgym-Joint-v0" / "vecnormalize.pkl"), venv)
+    venv.training = False
+    model = PPO.load(run / "nocgym-Joint-v0.zip", device="cpu")
+    assert model.num_timesteps >= 512
+    action, _ = model.predict(venv.reset(), deterministic=True)
+    assert action.shape == (1, 1) and venv.action_space.contains(action[0])
