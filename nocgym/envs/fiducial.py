@@ -21,9 +21,7 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation
 
-from nocgym.controllers.hexrotor import cross, so3_exp, so3_log
 from nocgym.envs.fiducial_tags import (
     LAYOUTS,
     PRINT_SCALE,
@@ -38,6 +36,7 @@ from nocgym.envs.fiducial_tags import (
     tag_texture_png,
 )
 from nocgym.envs.registration import Registration
+from nocgym.geometry import cross, matrix_to_quat, so3_exp, so3_log
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.actions import ActionScaling
 
@@ -68,20 +67,6 @@ CAMERA_PRESETS: dict[str, CameraModel] = {
         extrinsic_angle_error=0.02,
     ),
 }  # fmt: skip
-
-
-def quat_of(r: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) of a rotation matrix, w >= 0."""
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(r).ravel())
-    return q if q[0] >= 0 else -q
-
-
-def matrix_of(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    r = np.empty(9)
-    mujoco.mju_quat2Mat(r, np.asarray(q, dtype=np.float64))
-    return r.reshape(3, 3)
 
 
 # -- trajectories ---------------------------------------------------------------------------
@@ -295,10 +280,10 @@ def build_mjcf(layout: TagLayout, camera: CameraModel) -> str:
     rig.add("freejoint", name="root")
     rig.add("inertial", pos=[0, 0, 0], mass=RIG_MASS, diaginertia=list(RIG_INERTIA))
     rig.add("site", name="imu", size=[0.005], rgba=[1, 1, 1, 0])
-    q_bv = quat_of(CAMERA_ROTATION)
+    q_bv = matrix_to_quat(CAMERA_ROTATION)
     rig.add("site", name="camera", pos=list(CAMERA_POSITION), quat=list(q_bv), size=[0.005])
     # MuJoCo's camera looks along its -z with y up: the optical frame turned about x by pi.
-    q_cam = quat_of(CAMERA_ROTATION @ np.diag([1.0, -1.0, -1.0]))
+    q_cam = matrix_to_quat(CAMERA_ROTATION @ np.diag([1.0, -1.0, -1.0]))
     rig.add(
         "camera", name="rig_camera", pos=list(CAMERA_POSITION), quat=list(q_cam), fovy=camera.fovy
     )
@@ -735,14 +720,14 @@ class FiducialLocalizationEnv(RobotEnv):
         rot = CAMERA_ROTATION @ so3_exp(rng.normal(0.0, 1.0, 3) * cam.extrinsic_angle_error)
         self.extrinsics = (r_bv, rot)
         m = self.model
-        m.site_pos[self._cam_site], m.site_quat[self._cam_site] = r_bv, quat_of(rot)
+        m.site_pos[self._cam_site], m.site_quat[self._cam_site] = r_bv, matrix_to_quat(rot)
         m.cam_pos[self._cam] = r_bv
-        m.cam_quat[self._cam] = quat_of(rot @ np.diag([1.0, -1.0, -1.0]))
+        m.cam_quat[self._cam] = matrix_to_quat(rot @ np.diag([1.0, -1.0, -1.0]))
         self.trajectory = options.get("trajectory") or random_trajectory(
             self.layout, self.duration, rng
         )
         self._plan()
-        self._qpos[0:3], self._qpos[3:7] = self._ref_p[0], quat_of(self._ref_r[0])
+        self._qpos[0:3], self._qpos[3:7] = self._ref_p[0], matrix_to_quat(self._ref_r[0])
         self._qvel[:] = 0.0
         # The carrier already holds the rig still: the first IMU sample reads gravity.
         self.data.ctrl[:] = self._hold_wrench()
@@ -764,7 +749,7 @@ class FiducialLocalizationEnv(RobotEnv):
         r_bv, rot = self.extrinsics
         r_wb = r_wc @ rot.T
         p = values[:, :3] - r_wb @ r_bv
-        w = Rotation.from_matrix(np.einsum("nji,njk->nik", r_wb[:-1], r_wb[1:])).as_rotvec() / h
+        w = so3_log(np.einsum("nji,njk->nik", r_wb[:-1], r_wb[1:])) / h
         self._ref_p, self._ref_r = p, r_wb
         self._ref_v = np.gradient(p, h, axis=0)
         self._ref_a = np.gradient(self._ref_v, h, axis=0)
@@ -861,7 +846,7 @@ class FiducialLocalizationEnv(RobotEnv):
         r_wb = self._xmat.reshape(3, 3)
         return {
             "position": r @ (self._xpos - self._p_ref),
-            "quat": quat_of(r @ r_wb),
+            "quat": matrix_to_quat(r @ r_wb),
             "velocity": r @ self._qvel[0:3],
             "angular_velocity": self._qvel[3:6].copy(),
         }
@@ -873,7 +858,7 @@ class FiducialLocalizationEnv(RobotEnv):
         """True pose of every tag in the workspace frame: id -> (position, quat)."""
         r = self._r_tw
         return {
-            t.id: (r @ (np.asarray(t.position) - self._p_ref), quat_of(r @ t.rotation))
+            t.id: (r @ (np.asarray(t.position) - self._p_ref), matrix_to_quat(r @ t.rotation))
             for t in self.layout.tags
         }
 

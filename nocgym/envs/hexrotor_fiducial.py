@@ -16,7 +16,6 @@ from nocgym.envs.fiducial import (
     DetectionWriter,
     FiducialNominalModel,
     detection_blocks,
-    quat_of,
     tag_elements,
 )
 from nocgym.envs.fiducial_tags import TAG_FAMILY, CameraModel, ModelDetector, Tag, TagLayout
@@ -31,6 +30,7 @@ from nocgym.envs.hexrotor import (
     build_mjcf,
 )
 from nocgym.envs.registration import Registration
+from nocgym.geometry import matrix_to_quat
 from nocgym.sim import HardwareProfile
 
 CONTROL_HZ = 200  # the IMU rate: one IMU sample per policy step
@@ -123,8 +123,9 @@ class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
     def _build_xml(self) -> str:
         xml = build_mjcf(self.windows)
         assets, geoms = tag_elements(self.layout)
-        q = quat_of(CAMERA_ROTATION)
-        q_cam = quat_of(CAMERA_ROTATION @ np.diag([1.0, -1.0, -1.0]))  # MuJoCo looks along -z
+        q = matrix_to_quat(CAMERA_ROTATION)
+        # MuJoCo's camera looks along -z.
+        q_cam = matrix_to_quat(CAMERA_ROTATION @ np.diag([1.0, -1.0, -1.0]))
         pos = " ".join(map(str, CAMERA_POSITION))
         onboard = (
             f'<site name="camera" pos="{pos}" quat="{" ".join(map(str, q))}" size="0.005"/>'
