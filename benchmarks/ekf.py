@@ -26,7 +26,7 @@ def _filter(n_tags: int, structured: bool = True):
     import numpy as np
 
     from nocgym.estimation import EKFConfig, FiducialEKF
-    from nocgym.estimation import geometry as so3
+    from nocgym.geometry import so3_exp
 
     rng = np.random.default_rng(n_tags)
     k = np.array([[457.3, 0.0, 375.5], [0.0, 457.3, 239.5], [0.0, 0.0, 1.0]])
@@ -38,7 +38,7 @@ def _filter(n_tags: int, structured: bool = True):
         e.tag_ids.append(i)
         t = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(1.2, 2.0)])
         e.tag_r = np.vstack([e.tag_r, t])
-        e.tag_R = np.concatenate([e.tag_R, so3.exp(rng.normal(size=3) * 0.2)[None]])
+        e.tag_R = np.concatenate([e.tag_R, so3_exp(rng.normal(size=3) * 0.2)[None]])
         p = np.eye(e.dim) * 1e-4
         p[: e.dim - 6, : e.dim - 6] = e.P
         e.P = p

@@ -9,9 +9,9 @@ import pytest
 
 from nocgym.envs.fiducial import FiducialLocalizationEnv
 from nocgym.estimation import EKFConfig, FiducialEKF, FiducialEKFPolicy, VisionOnlyPolicy
-from nocgym.estimation import geometry as so3
 from nocgym.estimation.ekf import NA, _Transition
 from nocgym.estimation.metrics import run_localization, summary, trajectory_errors
+from nocgym.geometry import skew, so3_exp, so3_log
 
 K = np.array([[457.3, 0.0, 375.5], [0.0, 457.3, 239.5], [0.0, 0.0, 1.0]])
 R_BV = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -24,12 +24,12 @@ def random_filter(rng, n_tags=3, structured=True):
     )  # fmt: skip
     e.initialize(np.array([0.3, -0.2, 9.7]))
     e.r, e.v = rng.normal(size=3), rng.normal(size=3)
-    e.R = so3.exp(rng.normal(size=3))
+    e.R = so3_exp(rng.normal(size=3))
     e.bf, e.bw = rng.normal(size=3) * 0.1, rng.normal(size=3) * 0.1
-    e.rv, e.Rv = rng.normal(size=3) * 0.1, so3.exp(rng.normal(size=3) * 0.1) @ e.Rv
+    e.rv, e.Rv = rng.normal(size=3) * 0.1, so3_exp(rng.normal(size=3) * 0.1) @ e.Rv
     e.tag_ids = list(range(n_tags))
     e.tag_r = np.add(rng.normal(scale=0.2, size=(n_tags, 3)), [0.0, 0.0, 1.5])
-    e.tag_R = so3.exp(rng.normal(scale=0.3, size=(n_tags, 3)))
+    e.tag_R = so3_exp(rng.normal(scale=0.3, size=(n_tags, 3)))
     a = rng.normal(size=(e.dim, e.dim)) * 0.01
     e.P = a @ a.T + np.eye(e.dim) * 1e-4
     return e
@@ -38,19 +38,19 @@ def random_filter(rng, n_tags=3, structured=True):
 def perturbed(e, dx):
     """The filter's mean moved by an error-state vector (the injection's convention)."""
     e = copy.deepcopy(e)
-    e.r, e.v, e.R = e.r + dx[0:3], e.v + dx[3:6], e.R @ so3.exp(dx[6:9])
+    e.r, e.v, e.R = e.r + dx[0:3], e.v + dx[3:6], e.R @ so3_exp(dx[6:9])
     e.bf, e.bw, e.rv = e.bf + dx[9:12], e.bw + dx[12:15], e.rv + dx[15:18]
-    e.Rv = e.Rv @ so3.exp(dx[18:21])
+    e.Rv = e.Rv @ so3_exp(dx[18:21])
     d = dx[NA:].reshape(-1, 6)
-    e.tag_r, e.tag_R = e.tag_r + d[:, :3], e.tag_R @ so3.exp(d[:, 3:])
+    e.tag_r, e.tag_R = e.tag_r + d[:, :3], e.tag_R @ so3_exp(d[:, 3:])
     return e
 
 
 def difference(a, b):
-    parts = [b.r - a.r, b.v - a.v, so3.log(a.R.T @ b.R), b.bf - a.bf, b.bw - a.bw]
-    parts += [b.rv - a.rv, so3.log(a.Rv.T @ b.Rv)]
+    parts = [b.r - a.r, b.v - a.v, so3_log(a.R.T @ b.R), b.bf - a.bf, b.bw - a.bw]
+    parts += [b.rv - a.rv, so3_log(a.Rv.T @ b.Rv)]
     for i in range(a.n_tags):
-        parts += [b.tag_r[i] - a.tag_r[i], so3.log(a.tag_R[i].T @ b.tag_R[i])]
+        parts += [b.tag_r[i] - a.tag_r[i], so3_log(a.tag_R[i].T @ b.tag_R[i])]
     return np.concatenate(parts)
 
 
@@ -71,7 +71,7 @@ def test_the_prediction_jacobian_matches_finite_differences(n_tags):
         numeric[:, j] = (difference(base, plus) - difference(base, minus)) / (2 * h)
     _, F, Ft, w_v = base._jacobians()
     D = np.eye(6)
-    D[0:3, 0:3] -= so3.skew(w_v[0]) * dt
+    D[0:3, 0:3] -= skew(w_v[0]) * dt
     D[3:6, 3:6] = D[0:3, 0:3]
     phi = _Transition(np.eye(NA) + F[0] * dt, Ft[0] * dt, D).apply(np.eye(e.dim))
     # Phi = I + F dt is first order: the match is to O(dt^2) of a change of O(dt).

@@ -60,9 +60,8 @@ from filterpy.kalman import ExtendedKalmanFilter
 from scipy.linalg import cho_factor, cho_solve
 from scipy.stats import chi2
 
-from nocgym.controllers.hexrotor import cross, so3_exp
 from nocgym.envs.fiducial_tags import TAG_IDS, tag_corners
-from nocgym.estimation import geometry as so3
+from nocgym.geometry import cross, skew, so3_exp
 
 logger = logging.getLogger("nocgym.estimation")
 
@@ -277,7 +276,7 @@ class FiducialEKF:
         s, cth = np.linalg.norm(axis), float(up[2])
         angle = math.atan2(s, cth)
         self.R = (
-            so3.exp(axis / s * angle)
+            so3_exp(axis / s * angle)
             if s > 1e-9
             else (np.eye(3) if cth > 0 else np.diag([1.0, -1, -1]))
         )
@@ -327,10 +326,10 @@ class FiducialEKF:
         r = np.array([s[2] for s in self._window])
         v = np.array([s[3] for s in self._window])
         g = np.array([s[4] for s in self._window])
-        wx = so3.skew(w)
+        wx = skew(w)
         F = np.broadcast_to(self._F_template, (len(dt), NA, NA)).copy()
-        F[:, R_, R_], F[:, R_, BW] = -wx, -so3.skew(r)
-        F[:, V_, V_], F[:, V_, TH], F[:, V_, BW] = -wx, so3.skew(g), -so3.skew(v)
+        F[:, R_, R_], F[:, R_, BW] = -wx, -skew(r)
+        F[:, V_, V_], F[:, V_, TH], F[:, V_, BW] = -wx, skew(g), -skew(v)
         F[:, TH, TH] = -wx
         Rv, rv = self.Rv, self.rv
         w_v = w @ Rv.T
@@ -339,13 +338,13 @@ class FiducialEKF:
         if n:
             tags = np.array([s[5] for s in self._window])  # (S, n, 3)
             Rv_wx = Rv @ wx  # (S, 3, 3)
-            tx = so3.skew(tags)  # (S, n, 3, 3)
+            tx = skew(tags)  # (S, n, 3, 3)
             txRv = tx @ Rv
             Ft[:, :, 0:3, V_] = -Rv
-            Ft[:, :, 0:3, BW] = -txRv - Rv @ so3.skew(rv)
+            Ft[:, :, 0:3, BW] = -txRv - Rv @ skew(rv)
             Ft[:, :, 0:3, RV] = -Rv_wx[:, None]
             u = np.cross(w, rv) + v
-            Ft[:, :, 0:3, THV] = (Rv @ so3.skew(u))[:, None] - tx @ Rv_wx[:, None]
+            Ft[:, :, 0:3, THV] = (Rv @ skew(u))[:, None] - tx @ Rv_wx[:, None]
             Ft[:, :, 3:6, BW] = -Rv
             Ft[:, :, 3:6, THV] = -Rv_wx[:, None]
         return dt, F, Ft, w_v
@@ -359,7 +358,7 @@ class FiducialEKF:
         A = np.eye(NA) + F * dt[:, None, None]
         C = Ft * dt[:, None, None, None]
         D = np.broadcast_to(np.eye(6), (len(dt), 6, 6)).copy()
-        dw = so3.skew(w_v) * dt[:, None, None]
+        dw = skew(w_v) * dt[:, None, None]
         D[:, 0:3, 0:3] -= dw
         D[:, 3:6, 3:6] -= dw
         steps = [_Transition(A[k], C[k], D[k]) for k in range(len(dt))]
@@ -470,7 +469,7 @@ class FiducialEKF:
         J = np.zeros((4, 2, 3))
         J[:, 0, 0], J[:, 0, 2] = self.fx * zi, -self.fx * x * zi * zi
         J[:, 1, 1], J[:, 1, 2] = self.fy * zi, -self.fy * y * zi * zi
-        H = np.concatenate([J, J @ so3.skew(rc)], axis=2).reshape(8, 6)
+        H = np.concatenate([J, J @ skew(rc)], axis=2).reshape(8, 6)
         return h, H, p
 
     def _fuse(self, known: list[tuple[int, np.ndarray]], report: dict[str, Any]) -> list[int]:
@@ -576,20 +575,20 @@ class FiducialEKF:
         """Moves the mean by the error estimate and resets the error to zero."""
         self.r = self.r + dx[R_]
         self.v = self.v + dx[V_]
-        self.R = self.R @ so3.exp(dx[TH])
+        self.R = self.R @ so3_exp(dx[TH])
         self.bf = self.bf + dx[BF]
         self.bw = self.bw + dx[BW]
         self.rv = self.rv + dx[RV]
-        self.Rv = self.Rv @ so3.exp(dx[THV])
+        self.Rv = self.Rv @ so3_exp(dx[THV])
         n = self.n_tags
         dt = dx[NA:].reshape(n, 6)
         self.tag_r = self.tag_r + dt[:, :3]
-        self.tag_R = self.tag_R @ so3.exp(dt[:, 3:])
+        self.tag_R = self.tag_R @ so3_exp(dt[:, 3:])
         # Reset Jacobian of each rotation error: dtheta_new = (I - skew(dtheta) / 2) dtheta,
         # identity elsewhere: P <- J P J', applied to the rotation rows, then columns.
         starts = np.array([6, 18, *(NA + 6 * i + 3 for i in range(n))])
         idx = (starts[:, None] + np.arange(3)).ravel()
-        G = np.eye(3) - 0.5 * so3.skew(dx[idx].reshape(-1, 3))  # (blocks, 3, 3)
+        G = np.eye(3) - 0.5 * skew(dx[idx].reshape(-1, 3))  # (blocks, 3, 3)
         P = self.P
         rows = np.einsum("bij,bjk->bik", G, P[idx].reshape(-1, 3, self.dim))
         P[idx] = rows.reshape(-1, self.dim)

@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from nocgym.estimation.geometry import angle_between, matrix_wxyz
+from nocgym.geometry import angle_between, quat_angle, quat_to_matrix
 
 
 @dataclass
@@ -77,8 +77,7 @@ def run_localization(
 def attitude_errors(quats: np.ndarray, true_quats: np.ndarray) -> np.ndarray:
     """Rotation angles [rad] between estimated and true quaternions (w, x, y, z)."""
     q = quats / np.maximum(np.linalg.norm(quats, axis=1, keepdims=True), 1e-12)
-    dots = np.abs(np.einsum("ij,ij->i", q, true_quats))
-    return 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))
+    return quat_angle(q, true_quats)
 
 
 def trajectory_errors(rec: LocalizationRecord, mask: np.ndarray | None = None) -> dict[str, float]:
@@ -147,9 +146,10 @@ def tag_map_errors(
         if i not in truth:
             continue
         tp, tq = truth[i]
+        tr = quat_to_matrix(tq / np.linalg.norm(tq))
         out[i] = {
             "position_error": float(np.linalg.norm(np.asarray(p) - tp)),
-            "rotation_error_deg": float(np.degrees(angle_between(np.asarray(r), matrix_wxyz(tq)))),
+            "rotation_error_deg": float(np.degrees(angle_between(np.asarray(r), tr))),
         }
     return out
 

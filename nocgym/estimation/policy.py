@@ -10,8 +10,8 @@ import numpy as np
 
 from nocgym.envs.fiducial import decode_detections
 from nocgym.estimation.ekf import EKFConfig, FiducialEKF
-from nocgym.estimation.geometry import quat_wxyz
 from nocgym.estimation.vision import VisionOnlyEstimator
+from nocgym.geometry import matrix_to_quat
 from nocgym.sim import ObsLayout
 
 NO_ESTIMATE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -90,7 +90,9 @@ class FiducialEKFPolicy:
         if est is None:
             return self._scaling.to_env(NO_ESTIMATE)
         return self._scaling.to_env(
-            np.concatenate([est["position"], quat_wxyz(est["rotation"]), est["velocity"], [1.0]])
+            np.concatenate(
+                [est["position"], matrix_to_quat(est["rotation"]), est["velocity"], [1.0]]
+            )
         )
 
 
@@ -126,7 +128,7 @@ class VisionOnlyPolicy:
         if not e.valid or e.pose is None:
             return self._scaling.to_env(NO_ESTIMATE)
         R, p = e.pose
-        return self._scaling.to_env(np.concatenate([p, quat_wxyz(R), e.velocity, [1.0]]))
+        return self._scaling.to_env(np.concatenate([p, matrix_to_quat(R), e.velocity, [1.0]]))
 
 
 class MocapView:
@@ -198,7 +200,7 @@ class EstimatorController:
         if est is None:
             return self._hover.copy()
         o = self._out
-        o[self._pos], o[self._quat] = est["position"], quat_wxyz(est["rotation"])
+        o[self._pos], o[self._quat] = est["position"], matrix_to_quat(est["rotation"])
         o[self._gyro], o[self._time] = est["angular_velocity"], obs[self._time_in]
         for dst, src in self._copy:
             o[dst] = obs[src]
