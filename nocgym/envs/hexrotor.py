@@ -20,6 +20,7 @@ import numpy as np
 from dm_control import mjcf
 
 from nocgym.envs.registration import Registration
+from nocgym.geometry import euler_to_quat, quat_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 
 # Spec sheet of the Firefly: ethz-asl/rotors_simulator firefly.xacro (robot-facts.md §2).
@@ -362,26 +363,6 @@ def build_mjcf(windows: Sequence[Window] = ()) -> str:
 
 
 # -- envs -----------------------------------------------------------------------------------
-def euler_quat(yaw: float, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
-    """(w, x, y, z) of the z-y-x Euler angles [rad]."""
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
-
-
-def quat_angle(q1: np.ndarray, q2: np.ndarray) -> float:
-    """Angle [rad] of the rotation between two unit quaternions."""
-    return 2.0 * math.acos(min(1.0, abs(float(q1 @ q2))))
-
-
 COMMON_BLOCKS: list[tuple] = [
     ("position", 3, "m", "world", "motion-capture position of the body frame"),
     ("quat", 4, "-", "world<-body", "motion-capture attitude (w, x, y, z), normalised"),
@@ -587,7 +568,7 @@ class HexrotorEnv(RobotEnv):
         self._energy, self._err_sq, self._err_n, self._collisions = 0.0, 0.0, 0, 0
         start, yaw = self._draw_task(rng, options)
         start = np.asarray(options.get("start_position", start), dtype=np.float64)
-        q = euler_quat(float(options.get("start_yaw", yaw)))
+        q = euler_to_quat(0.0, 0.0, float(options.get("start_yaw", yaw)))
         self._qpos[0:3], self._qpos[3:7], self._qvel[:] = start, q, 0.0
 
     def _build_xml(self) -> str:
@@ -835,7 +816,7 @@ class HexrotorHoverEnv(HexrotorEnv):
         dyaw = rng.uniform(-self.start_yaw_offset, self.start_yaw_offset)
         p = np.asarray(options.get("target_position", p), dtype=np.float64)
         yaw = float(options.get("target_yaw", yaw))
-        self.target_position, self.target_quat = p.copy(), euler_quat(yaw)
+        self.target_position, self.target_quat = p.copy(), euler_to_quat(0.0, 0.0, yaw)
         self._reference = self.target_position
         self._write_block("target_position", p)
         self._write_block("target_quat", self.target_quat)
@@ -985,7 +966,7 @@ class HexrotorGoToEnv(HexrotorEnv):
         t = round(rng.uniform(*self.waypoint_time_range) / self.dt) * self.dt
         self.waypoint = {
             "position": p,
-            "quat": euler_quat(yaw, pitch, roll),
+            "quat": euler_to_quat(roll, pitch, yaw),
             "velocity": v,
             "angular_velocity": np.zeros(3),
             "time": t,
