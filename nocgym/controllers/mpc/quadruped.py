@@ -33,9 +33,10 @@ from nocgym.controllers.models.quadruped import (
     quadruped_model,
     state_of,
 )
-from nocgym.controllers.mpc.tasks import Plan, near
+from nocgym.controllers.mpc.tasks import Plan
 from nocgym.controllers.ocp import Waypoint
 from nocgym.controllers.standing import gravity_compensation
+from nocgym.geometry import wrap_angle
 
 # Trot pairs (pinocchio's foot order LF, LH, RF, RH): the env's gait clock has LF and RH
 # in stance while cos(phase) > 0, so they swing around phase pi, LH and RF around 0.
@@ -134,7 +135,7 @@ class QuadrupedTask:
             return x, t
         if self._yaw is None:
             self._yaw = float(x[YAW])
-        self._yaw = x[YAW] = near(float(x[YAW]), self._yaw)
+        self._yaw = x[YAW] = wrap_angle(float(x[YAW]), self._yaw)
         self._estimate_ground(x, obs[s["contact"]] > 0.5)
         self._last_state = x
         return x, t
@@ -175,7 +176,7 @@ class QuadrupedTask:
         for k in range(horizon + 1):
             refs[k, 0:2] = pose[0:2]
             refs[k, 2] = z
-            refs[k, YAW] = near(pose[2], self._yaw)
+            refs[k, YAW] = wrap_angle(pose[2], self._yaw)
             refs[k, NQ : NQ + 2] = command[:2]
             refs[k, NQ + 5] = command[2]
             pose = self._advance(pose, command, dt)
@@ -218,7 +219,7 @@ class QuadrupedTask:
         speed = float(np.hypot(*v))
         if speed > c["walk_speed"]:
             v *= c["walk_speed"] / speed
-        wz = float(np.clip(c["walk_gain"] * (near(gyaw, yaw) - yaw), -0.5, 0.5))
+        wz = float(np.clip(c["walk_gain"] * (wrap_angle(gyaw, yaw) - yaw), -0.5, 0.5))
         return np.array([v[0], v[1], wz])
 
     def _swing_waypoints(

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from nocgym.controllers import _nmpc
-from nocgym.controllers.hexrotor import MocapEstimator, quat_matrix, task_of
+from nocgym.controllers.hexrotor import MocapEstimator, task_of
 from nocgym.controllers.mpc.disturbance import (
     AccelerationObserver,
     CommandHistory,
@@ -30,6 +30,7 @@ from nocgym.controllers.mpc.disturbance import (
     predict_over,
 )
 from nocgym.controllers.ocp import Waypoint
+from nocgym.geometry import matrix_to_euler, quat_to_euler, quat_yaw, wrap_angle
 
 
 @dataclass
@@ -43,20 +44,6 @@ class Plan:
     goal_input: np.ndarray
     waypoints: list[Waypoint] = field(default_factory=list)
     new_goal: bool = False  # the task changed: restart from the LQR, not the old plan
-
-
-def euler_zyx(R: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    return (
-        math.atan2(R[2, 1], R[2, 2]),
-        -math.asin(max(-1.0, min(1.0, R[2, 0]))),
-        math.atan2(R[1, 0], R[0, 0]),
-    )
-
-
-def near(angle: float, ref: float) -> float:
-    """``angle`` moved by whole turns to within pi of ``ref`` (continuous headings)."""
-    return ref + (angle - ref + math.pi) % (2 * math.pi) - math.pi
 
 
 class HexrotorTask:
@@ -176,14 +163,14 @@ class HexrotorTask:
         t = float(obs[s["time"]][0])
         if not self._started or t < self._t_last:
             self.estimator.start(obs)
-            self._yaw = euler_zyx(self.estimator.R)[2]
+            self._yaw = matrix_to_euler(self.estimator.R)[2]
             self._yaw0 = self._yaw
             self._started = True
         self._t_last = t
         self._obs = np.array(obs)
         p, v = self.estimator.update(obs)
-        roll, pitch, yaw = euler_zyx(self.estimator.R)
-        self._yaw = near(yaw, self._yaw)
+        roll, pitch, yaw = matrix_to_euler(self.estimator.R)
+        self._yaw = wrap_angle(yaw, self._yaw)
         x = np.concatenate([p, [roll, pitch, self._yaw], v, obs[s["gyro"]]])
         if self.observer is not None:
             bias = np.zeros(12)
@@ -208,13 +195,13 @@ class HexrotorTask:
         self._task = task.copy()
         u0 = self.nominal_input
         if self.kind == "hover":
-            yaw = near(_quat_yaw(obs[s["target_quat"]]), self._yaw)
+            yaw = wrap_angle(quat_yaw(obs[s["target_quat"]]), self._yaw)
             goal = self._pad(_state(obs[s["target_position"]], (0.0, 0.0, yaw)), u0)
             return Plan(goal, u0, goal, u0, [], new_goal)
         if self.kind == "goto":
             q = obs[s["waypoint_quat"]]
-            roll, pitch, yaw = euler_zyx(quat_matrix(q))
-            yaw = near(yaw, self._yaw)
+            roll, pitch, yaw = quat_to_euler(q)
+            yaw = wrap_angle(yaw, self._yaw)
             p, v = obs[s["waypoint_position"]], obs[s["waypoint_velocity"]]
             wp = _state(p, (roll, pitch, yaw), v, obs[s["waypoint_angular_velocity"]])
             goal = self._pad(_state(p + v * c["brake_time"], (0.0, 0.0, yaw)), u0)
@@ -313,11 +300,6 @@ class JointTask:
 
 def _state(p, angles, v=(0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0)) -> np.ndarray:
     return np.concatenate([np.asarray(p, float), angles, v, w]).astype(np.float64)
-
-
-def _quat_yaw(q: np.ndarray) -> float:
-    w, x, y, z = q
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def make_task(env: Any):
