@@ -16,54 +16,7 @@ import gymnasium as gym
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of 3-vectors (np.cross costs ten times more at this size)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-def _hat(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-def so3_exp(w: np.ndarray) -> np.ndarray:
-    """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
-    a = math.sqrt(float(w @ w))
-    k = _hat(w)
-    if a < 1e-9:
-        return np.eye(3) + k
-    return np.eye(3) + math.sin(a) / a * k + (1 - math.cos(a)) / (a * a) * (k @ k)
-
-
-def so3_log(r: np.ndarray) -> np.ndarray:
-    """Rotation vector [rad] of the rotation matrix ``r``."""
-    c = min(1.0, max(-1.0, (np.trace(r) - 1.0) / 2))
-    a = math.acos(c)
-    v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    if a < 1e-6:
-        return v / 2
-    return v * (a / (2 * math.sin(a)))
-
-
-def quat_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of the unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def quat_yaw(q: np.ndarray) -> float:
-    """Heading [rad] of the unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
+from nocgym.geometry import cross, quat_to_matrix, quat_yaw, so3_exp, so3_log, wrap_angle
 
 Knot = tuple[float, np.ndarray, np.ndarray, np.ndarray]  # time, position, velocity, accel
 
@@ -162,7 +115,7 @@ class MocapEstimator:
     def start(self, obs: np.ndarray) -> None:
         """At rest at the first frame."""
         s = self._slices
-        self.R = quat_matrix(obs[s["quat"]])
+        self.R = quat_to_matrix(obs[s["quat"]])
         self.x = np.array(obs[s["position"]], dtype=np.float64)  # at the measurement time
         self.v = np.zeros(3)
         self._history: deque[np.ndarray] = deque([self.R.copy()], maxlen=self.lag + 1)
@@ -185,7 +138,7 @@ class MocapEstimator:
         self.v = self.v + a_then * dt
         if fresh:
             then = self._history[0]
-            err = so3_log(quat_matrix(obs[s["quat"]]) @ then.T)
+            err = so3_log(quat_to_matrix(obs[s["quat"]]) @ then.T)
             self.R = so3_exp(self.k_att * err) @ self.R
             innovation = obs[s["position"]] - self.x
             self.x = self.x + self.gain[0] * innovation
@@ -302,7 +255,7 @@ class HexrotorCascade:
         else:
             self.path = Spline(self._window_knots(obs, t, p, v))
             self.yaw = self._yaw0  # a disc-shaped vehicle: keep the heading it started with
-        self.yaw = yaw0 + (self.yaw - yaw0 + math.pi) % (2 * math.pi) - math.pi
+        self.yaw = wrap_angle(self.yaw, yaw0)
 
     def _window_knots(self, obs: np.ndarray, t: float, p: np.ndarray, v: np.ndarray) -> list[Knot]:
         """Through the window centre at the pass time, along +x, on a parabola whose
