@@ -22,6 +22,7 @@ from dm_control import mjcf
 from nocgym.envs.registration import Registration
 from nocgym.geometry import euler_to_quat, quat_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
+from nocgym.sim.rewards import tolerance
 
 # Spec sheet of the Firefly: ethz-asl/rotors_simulator firefly.xacro (robot-facts.md §2).
 BODY_MASS = 1.5  # kg, without rotors
@@ -45,6 +46,7 @@ PHYSICS_HZ = 1000  # physics, rotor lag and sensors; 1 ms resolution for the moc
 CONTROL_HZ = 100  # policy rate: a motion-capture frame per step, as the thesis MPC loop
 # Episode lengths [s]: the registered step limits follow from them.
 HOVER_SECONDS, GOTO_SECONDS, WINDOW_SECONDS, TWO_WINDOW_SECONDS = 10.0, 4.0, 3.5, 4.0
+POSITION_MARGIN = 1.0  # [m] distance at which Hover's coarse position reward is 0.1
 
 # Flight room. The wall is the plane x = 0; vehicles start at x < 0 and fly towards +x.
 ARENA = ((-4.0, 4.0), (-4.0, 4.0), (0.0, 3.5))  # m, leaving it ends the episode
@@ -732,11 +734,16 @@ class HexrotorHoverEnv(HexrotorEnv):
 
     ## Rewards
     ``reward = reward_position + reward_attitude + reward_rate + reward_effort +
-    reward_crash`` with ``reward_position = -position_weight |p - p*|^2 dt``,
+    reward_crash`` with ``reward_position = position_weight (tolerance(d, 0, 1 m) +
+    tolerance(d, 0, success_rms)) / 2 dt`` for the distance ``d = |p - p*|``
+    (``nocgym.sim.rewards.tolerance``: 1 at ``d = 0``, a Gaussian that is 0.1 one margin
+    out; the first term pulls from a metre away, the second pays for the success radius),
     ``reward_attitude = -attitude_weight angle(q, q*)^2 dt``, ``reward_rate =
     -rate_weight |omega|^2 dt``, ``reward_effort = -effort_weight mean(((w - w_hover) /
     838)^2) dt`` (commands w) and ``reward_crash = -crash_penalty`` on the step that ends
-    the episode by a failure; p, q, omega are the true state.
+    the episode by a failure; p, q, omega are the true state. The position term is
+    positive while the vehicle flies near its target, so that a crash, which ends the
+    episode, forfeits the rest of it on top of its penalty: failing never pays.
 
     ## Starting state
     Target position uniform in x, y in [-0.5, 0.5] m, z in [0.8, 1.5] m, heading
@@ -758,7 +765,7 @@ class HexrotorHoverEnv(HexrotorEnv):
     | ``duration`` | ``10.0`` | episode length [s] |
     | ``start_offset`` | ``0.1`` | largest start offset per axis [m] |
     | ``start_yaw_offset`` | ``0.2`` | largest start heading offset [rad] |
-    | ``position_weight`` | ``1.0`` | [1/m^2 s] |
+    | ``position_weight`` | ``1.0`` | [1/s] |
     | ``attitude_weight`` | ``0.1`` | [1/rad^2 s] |
     | ``rate_weight`` | ``0.01`` | [s/rad^2] |
     | ``effort_weight`` | ``0.05`` | [1/s] |
@@ -828,8 +835,12 @@ class HexrotorHoverEnv(HexrotorEnv):
         w = self._qvel[3:6]
         angle = quat_angle(self._xquat, self.target_quat)
         dt = self.dt
+        d = math.sqrt(float(e @ e))
+        # Positive while flying, so that a crash forfeits the rest of the episode: a coarse
+        # term that pulls from a metre away, a fine one for the success radius.
+        near = tolerance(d, 0.0, POSITION_MARGIN) + tolerance(d, 0.0, self.success_rms)
         return {
-            "reward_position": -self.position_weight * float(e @ e) * dt,
+            "reward_position": self.position_weight * 0.5 * near * dt,
             "reward_attitude": -self.attitude_weight * angle * angle * dt,
             "reward_rate": -self.rate_weight * float(w @ w) * dt,
         }

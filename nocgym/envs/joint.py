@@ -138,13 +138,15 @@ class JointEnv(RobotEnv):
     | ``target`` | m | target position of the task |
 
     ## Rewards (dense and bounded, for learning)
-    ``reward = reward_tracking + reward_effort`` with
-    ``reward_tracking = tracking_weight * tolerance(target - x, settle_tolerance,
-    step_size) * dt`` and ``reward_effort = -effort_weight * (force / 150 N)^2 * dt``,
-    with ``x`` the true position and ``force`` the force the actuator delivered.
-    ``tolerance`` (``nocgym.sim.rewards``) is 1 within the success tolerance and falls
-    as a Gaussian to 0.1 one ``step_size`` beyond it, so every step earns at most
-    ``tracking_weight * dt`` and a millimetre closer still pays near the target. The
+    ``reward = reward_tracking + reward_effort`` with ``reward_tracking =
+    tracking_weight * (tolerance(e, settle_tolerance, step_size) + tolerance(e, 0,
+    settle_tolerance)) / 2 * dt`` for the error ``e = target - x``, and ``reward_effort =
+    -effort_weight * (force / 150 N)^2 * dt``, with ``x`` the true position and ``force``
+    the force the actuator delivered. ``tolerance(e, bound, margin)``
+    (``nocgym.sim.rewards``) is 1 for ``|e| <= bound`` and falls as a Gaussian to 0.1 one
+    ``margin`` beyond it: the first term pulls from a whole step away, the second pays
+    for the last millimetres (0.1 at the success tolerance, 1 on target). Every step
+    earns at most ``tracking_weight * dt``. The
     reward is positive while the slider is near its target: leaving the rail ends the
     episode and forfeits the rest, so failing never pays.
 
@@ -299,8 +301,14 @@ class JointEnv(RobotEnv):
         force = self.applied.item(-1)  # what the actuator delivered, in every mode
         self._sq_error += error * error
         return {
+            # A coarse term that pulls from a step away, a fine one that pays for the
+            # last millimetres (success is judged at settle_tolerance).
             "reward_tracking": self._tracking_gain
-            * tolerance(error, self.settle_tolerance, self.step_size),
+            * 0.5
+            * (
+                tolerance(error, self.settle_tolerance, self.step_size)
+                + tolerance(error, 0.0, self.settle_tolerance)
+            ),
             "reward_effort": -self._effort_gain * force * force,
         }
 
