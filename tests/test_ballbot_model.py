@@ -27,16 +27,13 @@ from nocgym.controllers.models import ballbot_codegen as codegen
 from nocgym.controllers.models.ballbot import (
     ballbot_parameters,
     body_angular_acceleration,
-    body_rates,
-    euler_rates,
     mujoco_from_state,
     observation_from_state,
-    rotation,
     state_from_mujoco,
     state_from_observation,
-    wrap_near,
 )
 from nocgym.envs.ballbot import BallbotEnv
+from nocgym.geometry import body_rates, euler_rates, euler_to_matrix, wrap_angle
 
 
 @pytest.fixture(scope="module")
@@ -161,7 +158,7 @@ def compare_accelerations(spec, p, ref, hard, n=30, seed=2):
         f, mu = d.efc_force[:4], d.contact.friction[0]
         assert d.ncon == 1 and np.linalg.norm(f[1:] / mu[:3]) < 0.9 * f[0]
         xdot = ref.flow(p, x, u)
-        alpha = rotation(x[2:5]) @ body_angular_acceleration(x, xdot)  # world
+        alpha = euler_to_matrix(*x[2:5]) @ body_angular_acceleration(x, xdot)  # world
         model.append(np.concatenate([xdot[5:7], alpha]))
         sim.append(np.concatenate([d.qacc[:2], d.cacc[body, :3]]))
     model, err = np.array(model), np.array(sim) - np.array(model)
@@ -193,7 +190,7 @@ def test_sensor_conversions_match_mujoco_sensors(spec, p, ref):
     for x, u in random_states(rng, 5):
         qpos, qvel = mujoco_from_state(spec, x, height, ball_quat=rng.normal(size=4))
         back = state_from_mujoco(qpos, qvel)
-        back[4] = wrap_near(back[4], x[4])
+        back[4] = wrap_angle(back[4], x[4])
         np.testing.assert_allclose(back, x, atol=1e-12)
         d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, u
         mujoco.mj_forward(m, d)
@@ -251,7 +248,7 @@ def test_state_from_observation_follows_the_true_state(spec):
         x = state_from_observation(obs, env.obs_layout, yaw_near=yaw)
         yaw = x[4]
         true = state_from_mujoco(env.data.qpos, env.data.qvel)
-        true[4] = wrap_near(true[4], x[4])
+        true[4] = wrap_angle(true[4], x[4])
         worst = np.maximum(worst, np.abs(x - true))
     env.close()
     bound = np.array([0.005, 0.005, 0.03, 0.03, 0.01, 0.05, 0.05, 0.03, 0.03, 0.02])

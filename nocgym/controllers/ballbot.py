@@ -34,12 +34,10 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
+from nocgym.geometry import wrap_angle
+
 if TYPE_CHECKING:
     from nocgym.envs.ballbot import BallbotNominalModel
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def linearize_upright(spec: BallbotNominalModel) -> tuple[np.ndarray, np.ndarray]:
@@ -187,9 +185,9 @@ class BallbotLQR:
         if lag > self.max_lag:  # wait for a robot that falls behind
             f = self.max_lag / lag
             rx, ry = px + f * (rx - px), py + f * (ry - py)
-        yaw_rate = gvyaw + 2.0 * _wrap(gyaw - ryaw)
+        yaw_rate = gvyaw + 2.0 * wrap_angle(gyaw - ryaw)
         yaw_rate = max(-self.max_yaw_rate, min(self.max_yaw_rate, yaw_rate))
-        ryaw = _wrap(ryaw + yaw_rate * dt)
+        ryaw = wrap_angle(ryaw + yaw_rate * dt)
         self._ref = [rx, ry, rvx, rvy, rax, ray, ryaw, yaw_rate]
         return self._ref
 
@@ -210,7 +208,7 @@ class BallbotLQR:
                 -s * ex + c * ey,
                 roll + self.lean * ahy,
                 pitch - self.lean * ahx,
-                _wrap(yaw - ryaw),
+                wrap_angle(yaw - ryaw),
                 c * evx + s * evy,
                 -s * evx + c * evy,
                 wx,

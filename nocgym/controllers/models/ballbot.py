@@ -6,8 +6,9 @@ position and velocity in the world, body Z-Y-X Euler angles (``R = Rz(yaw) Ry(pi
 Rx(roll)``, the env's ``attitude``) and their time derivatives, and the input ``u`` =
 wheel torques [N m]. The robot measures body-frame angular rates (the IMU gyro,
 ``omega = E(roll, pitch) @ euler_rates``), so states and observations differ in the
-rates; the helpers here convert between the two, and between the model state and
-MuJoCo's ``qpos``/``qvel`` of the env's MJCF (ball free joint, body ``ball`` joint).
+rates (``nocgym.geometry.euler_rates`` and ``body_rates`` convert); the helpers here
+convert between model states and observations, and MuJoCo's ``qpos``/``qvel`` of the
+env's MJCF (ball free joint, body ``ball`` joint).
 """
 
 from __future__ import annotations
@@ -18,6 +19,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from nocgym.controllers.models.ballbot_codegen import NQ, PARAMETERS
+from nocgym.geometry import (
+    body_rates,
+    euler_rate_matrix,
+    euler_rates,
+    euler_to_matrix,
+    euler_to_quat,
+    quat_multiply,
+    quat_to_euler,
+    quat_to_matrix,
+    wrap_angle,
+)
 
 if TYPE_CHECKING:
     from nocgym.envs.ballbot import BallbotNominalModel
@@ -45,39 +57,6 @@ def ballbot_parameters(spec: BallbotNominalModel) -> np.ndarray:
     return p
 
 
-# -- Euler angles ---------------------------------------------------------------------
-def rotation(attitude: np.ndarray) -> np.ndarray:
-    """``R = Rz(yaw) Ry(pitch) Rx(roll)``: body to world, from ``(roll, pitch, yaw)``."""
-    cr, cp, cy = np.cos(attitude)
-    sr, sp, sy = np.sin(attitude)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def euler_rate_matrix(roll: float, pitch: float) -> np.ndarray:
-    """``E`` with body-frame angular velocity ``omega = E @ [roll, pitch, yaw]_dot``.
-
-    Singular at ``pitch = +-pi/2``.
-    """
-    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    return np.array([[1.0, 0.0, -sp], [0.0, cr, sr * cp], [0.0, -sr, cr * cp]])
-
-
-def euler_rates(attitude: np.ndarray, gyro: np.ndarray) -> np.ndarray:
-    """Z-Y-X Euler angle rates from the body-frame angular velocity (``E^-1 omega``)."""
-    return np.linalg.solve(euler_rate_matrix(attitude[0], attitude[1]), np.asarray(gyro))
-
-
-def body_rates(attitude: np.ndarray, rates: np.ndarray) -> np.ndarray:
-    """Body-frame angular velocity (what the gyro shows) from Euler angle rates."""
-    return euler_rate_matrix(attitude[0], attitude[1]) @ np.asarray(rates)
-
-
 def body_angular_acceleration(x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
     """Body-frame angular acceleration ``d/dt (E qd) = E qdd + (dE/dt) qd`` [rad/s^2]."""
     roll, pitch = x[2], x[3]
@@ -93,11 +72,6 @@ def body_angular_acceleration(x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
     return euler_rate_matrix(roll, pitch) @ xdot[7:10] + e_dot @ x[7:10]
 
 
-def wrap_near(angle: float, near: float) -> float:
-    """``angle`` plus a multiple of 2 pi, within pi of ``near`` (unwraps the yaw)."""
-    return near + (angle - near + math.pi) % (2 * math.pi) - math.pi
-
-
 # -- observation <-> state ------------------------------------------------------------
 def state_from_observation(
     obs: np.ndarray, layout: ObsLayout, yaw_near: float | None = None
@@ -110,7 +84,7 @@ def state_from_observation(
     """
     attitude = np.array(obs[layout["attitude"].slice], dtype=float)
     if yaw_near is not None:
-        attitude[2] = wrap_near(attitude[2], yaw_near)
+        attitude[2] = wrap_angle(attitude[2], yaw_near)
     return np.concatenate(
         [
             obs[layout["ball_position"].slice],
@@ -133,8 +107,8 @@ def observation_from_state(
     """
     x = np.asarray(x, dtype=float)
     attitude = x[2:5].copy()
-    attitude[2] = wrap_near(attitude[2], 0.0)
-    rot = rotation(x[2:5])
+    attitude[2] = wrap_angle(attitude[2])
+    rot = euler_to_matrix(*x[2:5])
     omega = body_rates(x[2:5], x[7:10])
     r_b = spec.ball_radius
     ball_omega = np.array([-x[6], x[5], 0.0]) / r_b  # world, rolling without spin
@@ -156,57 +130,6 @@ def observation_from_state(
 
 
 # -- MuJoCo <-> state -----------------------------------------------------------------
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.asarray(q) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def euler_to_quat(attitude: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) quaternion of ``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    half = 0.5 * np.asarray(attitude, dtype=float)
-    cr, cp, cy = np.cos(half)
-    sr, sp, sy = np.sin(half)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
-
-
-def quat_to_euler(q: np.ndarray) -> np.ndarray:
-    """Z-Y-X Euler angles (roll, pitch, yaw) of a (w, x, y, z) quaternion."""
-    w, x, y, z = np.asarray(q) / np.linalg.norm(q)
-    return np.array(
-        [
-            math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-            math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
-            math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
-        ]
-    )
-
-
 def state_from_mujoco(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     """The model state of the env's MuJoCo state (yaw in [-pi, pi]).
 
@@ -215,10 +138,12 @@ def state_from_mujoco(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     frame)]``. The ball's spin and any slip are dropped: the model has neither.
     """
     ball_quat, rel_quat = qpos[3:7], qpos[7:11]
-    body_quat = _quat_mul(ball_quat, rel_quat)
-    attitude = quat_to_euler(body_quat)
-    w_ball = _quat_matrix(ball_quat) @ qvel[3:6]
-    omega = _quat_matrix(body_quat).T @ w_ball + qvel[6:9]
+    body_quat = quat_multiply(ball_quat, rel_quat)
+    ball_quat = ball_quat / np.linalg.norm(ball_quat)
+    body_quat = body_quat / np.linalg.norm(body_quat)
+    attitude = np.array(quat_to_euler(body_quat))
+    w_ball = quat_to_matrix(ball_quat) @ qvel[3:6]
+    omega = quat_to_matrix(body_quat).T @ w_ball + qvel[6:9]
     return np.concatenate([qpos[0:2], attitude, qvel[0:2], euler_rates(attitude, omega)])
 
 
@@ -237,17 +162,17 @@ def mujoco_from_state(
     x = np.asarray(x, dtype=float)
     ball_quat = np.array([1.0, 0.0, 0.0, 0.0]) if ball_quat is None else np.asarray(ball_quat)
     ball_quat = ball_quat / np.linalg.norm(ball_quat)
-    body_quat = euler_to_quat(x[2:5])
+    body_quat = euler_to_quat(*x[2:5])
     inv = ball_quat * np.array([1.0, -1.0, -1.0, -1.0])
-    rel_quat = _quat_mul(inv, body_quat)
+    rel_quat = quat_multiply(inv, body_quat)
     w_ball = np.array([-x[6], x[5], 0.0]) / spec.ball_radius
     omega = body_rates(x[2:5], x[7:10])
     qpos = np.concatenate([[x[0], x[1], ball_height], ball_quat, rel_quat])
     qvel = np.concatenate(
         [
             [x[5], x[6], 0.0],
-            _quat_matrix(ball_quat).T @ w_ball,
-            omega - rotation(x[2:5]).T @ w_ball,
+            quat_to_matrix(ball_quat).T @ w_ball,
+            omega - euler_to_matrix(*x[2:5]).T @ w_ball,
         ]
     )
     return qpos, qvel

@@ -14,7 +14,6 @@ the pose and twist blocks in pinocchio's order. The input is the 12 joint torque
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,6 +21,7 @@ import pinocchio as pin
 
 from nocgym.assets import quadrupeds as assets
 from nocgym.controllers import _nmpc
+from nocgym.geometry import quat_to_euler
 
 if TYPE_CHECKING:
     from nocgym.envs.quadruped import QuadrupedNominalModel
@@ -96,15 +96,6 @@ def quadruped_model(
     )
 
 
-def euler_zyx(q_wxyz: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in q_wxyz)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
 def state_of(
     position: np.ndarray,
     quat_wxyz: np.ndarray,
@@ -114,6 +105,7 @@ def state_of(
     joint_rates: np.ndarray,
 ) -> np.ndarray:
     """The model state of a base pose and twist (base frame) and the joints."""
+    angles = quat_to_euler(np.asarray(quat_wxyz).tolist())  # in double, also from float32
     return np.concatenate(
-        [position, euler_zyx(quat_wxyz), joints, linear_velocity, angular_velocity, joint_rates]
+        [position, angles, joints, linear_velocity, angular_velocity, joint_rates]
     ).astype(np.float64)

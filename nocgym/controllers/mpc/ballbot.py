@@ -15,13 +15,10 @@ from typing import Any
 import numpy as np
 
 from nocgym.controllers import _nmpc
-from nocgym.controllers.models.ballbot import (
-    ballbot_parameters,
-    state_from_observation,
-    wrap_near,
-)
+from nocgym.controllers.models.ballbot import ballbot_parameters, state_from_observation
 from nocgym.controllers.mpc.disturbance import AccelerationObserver, CommandHistory, predict_over
 from nocgym.controllers.mpc.tasks import Plan
+from nocgym.geometry import wrap_angle
 
 
 class BallbotTask:
@@ -115,7 +112,7 @@ class BallbotTask:
         L = self.layout
         gx, gy, gyaw = obs[L["goal"].slice]
         vx, vy, vyaw = obs[L["goal_velocity"].slice]
-        gyaw = wrap_near(float(gyaw), self._yaw if self._yaw is not None else 0.0)
+        gyaw = wrap_angle(float(gyaw), self._yaw if self._yaw is not None else 0.0)
         times = dt * np.arange(horizon + 1)[:, None]
         x_ref = np.zeros((horizon + 1, 10))
         x_ref[:, 0:1] = gx + vx * times
