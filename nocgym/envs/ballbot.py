@@ -21,6 +21,7 @@ import numpy as np
 from dm_control import mjcf
 
 from nocgym.envs.registration import Registration
+from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw, wrap_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
 
 # -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
@@ -361,7 +362,7 @@ class OnboardEstimator:
 
     def attitude(self) -> tuple[float, float, float]:
         """Estimated roll, pitch, yaw [rad] (Z-Y-X Euler angles)."""
-        return _quat_to_euler(self.quat)
+        return quat_to_euler(self.quat)
 
 
 class BallbotEnv(RobotEnv):
@@ -662,7 +663,7 @@ class BallbotEnv(RobotEnv):
             self._segment += 1
         k = self._segment
         (x, y, yaw), rate, dt = poses[k], rates[k], t - starts[k]
-        self._goal = [x + rate[0] * dt, y + rate[1] * dt, _wrap(yaw + rate[2] * dt)]
+        self._goal = [x + rate[0] * dt, y + rate[1] * dt, wrap_angle(yaw + rate[2] * dt)]
         self._goal_vel = list(rate)
 
     def _before_render(self) -> None:
@@ -708,11 +709,10 @@ class BallbotEnv(RobotEnv):
     def _errors(self) -> tuple[float, float, float]:
         """True position error [m], yaw error [rad] and tilt [rad]."""
         x0, y0 = self._qpos[:2].tolist()
-        w, x, y, z = self._body_quat.tolist()
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y))))
+        q = self._body_quat.tolist()
+        yaw, tilt = quat_yaw(q), quat_tilt(q)
         gx, gy, gyaw = self._goal
-        return math.hypot(x0 - gx, y0 - gy), _wrap(yaw - gyaw), tilt
+        return math.hypot(x0 - gx, y0 - gy), wrap_angle(yaw - gyaw), tilt
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
         pos_err, yaw_err, tilt = self._errors()
@@ -818,20 +818,6 @@ class BallbotEnv(RobotEnv):
         )
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-def _quat_to_euler(q: tuple[float, ...] | list[float]) -> tuple[float, float, float]:
-    """(w, x, y, z) quaternion to Z-Y-X Euler angles (roll, pitch, yaw)."""
-    w, x, y, z = q
-    return (
-        math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-        math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
-        math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
-    )
-
-
 def _joystick_schedule(
     rng: np.random.Generator, duration: float, speed: float, yaw_rate: float
 ) -> tuple[list[float], list[tuple[float, ...]], list[tuple[float, ...]]]:
@@ -865,7 +851,7 @@ def _joystick_schedule(
                 jump = -jump
             pose[:2] += jump
             pose[2] += rng.uniform(-math.pi / 4, math.pi / 4)
-        pose[2] = _wrap(pose[2])
+        pose[2] = wrap_angle(pose[2])
         starts.append(t)
         poses.append(pose.copy())
     return starts, [tuple(p.tolist()) for p in poses], [tuple(r.tolist()) for r in rates]

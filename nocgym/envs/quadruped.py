@@ -22,6 +22,8 @@ import pinocchio as pin
 
 from nocgym.assets import quadrupeds as assets
 from nocgym.envs.registration import Registration
+from nocgym.geometry import quat_tilt, quat_yaw
+from nocgym.geometry import wrap_angle as _wrap
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
 
 TASKS = ("stand", "trot", "squat_jump", "walk_to")
@@ -631,9 +633,8 @@ class QuadrupedEnv(RobotEnv):
     # -- rewards, metrics, episode end ----------------------------------------------------
     def _state(self) -> dict[str, float]:
         """True tilt, yaw, position and velocity errors of this step (plain floats)."""
-        w, x, y, z = self._xquat.tolist()
-        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y))))
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        q = self._xquat.tolist()
+        tilt, yaw = quat_tilt(q), quat_yaw(q)
         px, py, pz = self._qpos[0:3].tolist()
         vx, vy, vz = self._qvel[0:3].tolist()
         wz = self._qvel[5]  # body frame; close to the world yaw rate while level
@@ -882,10 +883,6 @@ class ANYmalEnv(QuadrupedEnv):
     )
     robot = "anymal"
     facts = ANYMAL
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def _command_schedule(
