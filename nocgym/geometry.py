@@ -75,8 +75,8 @@ def so3_log(r: np.ndarray) -> np.ndarray:
         flat = r.reshape(-1, 3, 3)
         return Rotation.from_matrix(flat).as_rotvec().reshape(*r.shape[:-2], 3)
     c = min(1.0, max(-1.0, (np.trace(r) - 1.0) / 2))
-    if c < -0.99:
-        # Near a half turn sin(a) vanishes and the skew part loses the axis: take it
+    if c < 0.0:
+        # Towards a half turn sin(a) vanishes and the skew part loses the axis: take it
         # from the quaternion, which stays well conditioned there.
         q = matrix_to_quat(r)
         n = math.sqrt(float(q[1:] @ q[1:]))
@@ -165,23 +165,30 @@ def quat_tilt(q: np.ndarray) -> float:
 
 
 # -- Z-Y-X Euler angles ---------------------------------------------------------------
+# Within about 5e-8 rad of pitch +-pi/2 (gimbal lock) only yaw -+ roll is defined and
+# the general formulas divide rounding errors by cos(pitch): there roll is set to 0.
+_LOCK = 1.0 - 1e-15
+
+
 def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw [rad] of the unit quaternion ``q``."""
+    """Roll, pitch, yaw [rad] of the unit quaternion ``q`` (roll 0 at gimbal lock)."""
     w, x, y, z = _parts(q)
+    s = max(-1.0, min(1.0, 2 * (w * y - z * x)))
+    if abs(s) > _LOCK:
+        return 0.0, math.asin(s), math.atan2(2 * (w * z - x * y), 1 - 2 * (x * x + z * z))
     return (
         math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
-        math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x)))),
+        math.asin(s),
         math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
     )
 
 
 def matrix_to_euler(r: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw [rad] of the rotation matrix ``r``."""
-    return (
-        math.atan2(r[2, 1], r[2, 2]),
-        -math.asin(max(-1.0, min(1.0, r[2, 0]))),
-        math.atan2(r[1, 0], r[0, 0]),
-    )
+    """Roll, pitch, yaw [rad] of the rotation matrix ``r`` (roll 0 at gimbal lock)."""
+    s = max(-1.0, min(1.0, r[2, 0]))
+    if abs(s) > _LOCK:
+        return 0.0, -math.asin(s), math.atan2(-r[0, 1], r[1, 1])
+    return math.atan2(r[2, 1], r[2, 2]), -math.asin(s), math.atan2(r[1, 0], r[0, 0])
 
 
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
