@@ -18,6 +18,7 @@ arithmetic). ``skew``, ``so3_exp``, ``so3_log`` and ``quat_angle`` also take sta
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -99,12 +100,12 @@ def angle_between(r1: np.ndarray, r2: np.ndarray) -> float:
 
 
 # -- quaternions ----------------------------------------------------------------------
-def _parts(q: np.ndarray) -> list:
+def _parts(q: np.ndarray) -> Sequence:
     """The components of ``q``, as plain floats when that loses nothing (the same
     arithmetic as on float64 scalars, only faster); float32 ones stay float32."""
     if isinstance(q, np.ndarray) and q.dtype == np.float64:
         return q.tolist()
-    return list(q)
+    return q
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
