@@ -183,3 +183,73 @@ def test_shipped_policies_load_and_act_within_the_env_bounds(path):
         assert env.action_space.contains(action)
         obs, *_ = env.step(action)
     assert meta["env_id"] in nocgym.ENVS
+
+
+def _write_stacked(tmp: Path, env: gym.Env, n: int) -> tuple[Path, object]:
+    """A gSDE PPO policy file on the last ``n`` observations, as train() writes it."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from nocgym.rl.wrappers import History
+
+    venv = VecNormalize(DummyVecEnv([lambda: History(env, n)]))
+    venv.obs_rms.mean = np.linspace(-1, 1, venv.observation_space.shape[0])
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu", use_sde=True,
+                policy_kwargs={"net_arch": [16], "activation_fn": torch.nn.Tanh,
+                               "log_std_init": -2.0})
+    kw = {"net_arch": [16], "activation": "tanh", "log_std_init": -2.0, "use_sde": True}
+    meta = {"algo": "ppo", "env_id": ENV, "obs_shape": list(venv.observation_space.shape),
+            "action_shape": list(env.action_space.shape), "policy_kwargs": kw,
+            "frame_stack": n, "action_map": env_action_map(env)}
+    path = tmp / "stacked.zip"
+    save_artifact(model, path, meta, venv)
+    return path, model
+
+
+def test_a_policy_on_an_observation_history_acts_as_in_training_and_forgets_it_on_reset(tmp_path):
+    from nocgym.rl.wrappers import History
+
+    path, model = _write_stacked(tmp_path, gym.make(ENV), 3)
+    env = gym.make(ENV)
+    artifact = load_artifact(path, env)
+    assert artifact.frame_stack == 3
+    venv = History(gym.make(ENV), 3)  # what the network saw in training
+    stats = json.loads(sidecar_of(path).read_text())["obs_normalization"]
+    mean, std = np.asarray(stats["mean"]), np.sqrt(np.asarray(stats["var"]) + stats["epsilon"])
+    for episode in range(2):
+        artifact.reset()
+        obs, _ = env.reset(seed=episode)
+        stacked, _ = venv.reset(seed=episode)
+        for _ in range(5):
+            x = np.clip((stacked - mean) / std, -10, 10).astype(np.float32)
+            want, _ = model.predict(x, deterministic=True)
+            got = artifact.predict(obs)
+            np.testing.assert_allclose(got, np.clip(want, -1, 1), rtol=1e-5, atol=1e-6)
+            obs, *_ = env.step(got)
+            stacked, *_ = venv.step(got)
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (lambda m: {**m, "frame_stack": 0}, "'frame_stack' must be an integer in"),
+        (lambda m: {**m, "frame_stack": True}, "'frame_stack' must be an integer in"),
+        (lambda m: {**m, "frame_stack": 5}, "'frame_stack' does not divide obs_shape"),
+        (lambda m: {**m, "policy_kwargs": {**m["policy_kwargs"], "use_sde": "yes"}},
+         "'policy_kwargs.use_sde' must be true or false"),
+        (lambda m: {**m, "policy_kwargs": {**m["policy_kwargs"], "use_sde": False}},
+         "do not fit the network"),
+    ],
+)
+def test_a_malformed_history_or_exploration_entry_is_refused(tmp_path, change, match):
+    path, _ = _write_stacked(tmp_path, gym.make(ENV), 3)
+    _edit(path, change)
+    with pytest.raises(ValueError, match=match):
+        load_artifact(path, gym.make(ENV))
+
+
+def test_a_history_policy_refuses_an_env_with_other_observations(tmp_path):
+    path, _ = _write_stacked(tmp_path, gym.make(ENV), 3)
+    with pytest.raises(ValueError, match="observations"):
+        load_artifact(path, gym.make("nocgym/Hexrotor-GoTo-v0"))

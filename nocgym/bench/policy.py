@@ -126,7 +126,7 @@ class SB3Policy:
         self.identity = identity
 
     def reset(self, seed: int) -> None:
-        pass  # an MLP policy keeps no state between steps
+        self.artifact.reset()  # its observation history, if it keeps one
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.artifact.predict(obs)

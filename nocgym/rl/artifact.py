@@ -44,9 +44,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from nocgym.rl.wrappers import ObservationHistory
+
 FORMAT = 2
 FORMATS = (1, 2)
 POLICY_KWARGS = {"net_arch": list, "activation": str, "log_std_init": float}
+OPTIONAL_POLICY_KWARGS = {"use_sde": bool}  # gSDE exploration: another shape of log_std
+MAX_FRAME_STACK = 64
 ACTIVATIONS = ("tanh", "relu", "elu")
 
 
@@ -75,9 +79,24 @@ class PolicyArtifact:
     obs_std: np.ndarray | None
     clip_obs: float
     to_env: Any  # network action in [-1, 1] -> the env's action
+    frame_stack: int = 1  # the policy sees the last frame_stack observations
+
+    def __post_init__(self) -> None:
+        self._history: ObservationHistory | None = None
+
+    def reset(self) -> None:
+        """Forgets the observation history: call it when a new episode starts."""
+        self._history = None
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
+        """The action for ``obs``, the newest observation of the running episode."""
         x = np.asarray(obs, dtype=np.float32)
+        if self.frame_stack > 1:
+            if self._history is None:
+                self._history = ObservationHistory(self.frame_stack, x.size)
+                x = self._history.start(x)
+            else:
+                x = self._history.push(x)
         if self.obs_mean is not None:
             x = np.clip((x - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
         a, _ = self.policy.predict(x.astype(np.float32), deterministic=True)
@@ -131,11 +150,17 @@ def validate_sidecar(meta: Any, side: Path) -> dict[str, Any]:
     kw = meta["policy_kwargs"]
     if not isinstance(kw, dict):
         raise _fail(side, "policy_kwargs", "must be an object")
-    unknown = sorted(set(kw) - set(POLICY_KWARGS))
+    known = {**POLICY_KWARGS, **OPTIONAL_POLICY_KWARGS}
+    unknown = sorted(set(kw) - set(known))
     if unknown:
-        raise _fail(
-            side, f"policy_kwargs.{unknown[0]}", f"is unknown; known: {sorted(POLICY_KWARGS)}"
-        )
+        raise _fail(side, f"policy_kwargs.{unknown[0]}", f"is unknown; known: {sorted(known)}")
+    if not isinstance(kw.get("use_sde", False), bool):
+        raise _fail(side, "policy_kwargs.use_sde", "must be true or false")
+    stack = meta.get("frame_stack", 1)
+    if isinstance(stack, bool) or not (isinstance(stack, int) and 1 <= stack <= MAX_FRAME_STACK):
+        raise _fail(side, "frame_stack", f"must be an integer in [1, {MAX_FRAME_STACK}]")
+    if obs_n % stack:
+        raise _fail(side, "frame_stack", f"does not divide obs_shape {meta['obs_shape']}")
     for key in POLICY_KWARGS:
         if key not in kw:
             raise _fail(side, f"policy_kwargs.{key}", "is missing")
@@ -185,6 +210,9 @@ def validate_sidecar(meta: Any, side: Path) -> dict[str, Any]:
 
 def _check_env(meta: dict[str, Any], env: gym.Env, path: Path) -> None:
     obs_shape = tuple(env.observation_space.shape)
+    stack = meta.get("frame_stack", 1)
+    if stack > 1:  # the policy's input is that many of the env's observations
+        obs_shape = (math.prod(obs_shape) * stack,)
     act_shape = tuple(env.action_space.shape)
     if tuple(meta["obs_shape"]) != obs_shape or tuple(meta["action_shape"]) != act_shape:
         raise ValueError(
@@ -353,7 +381,8 @@ def load_artifact(path: str | Path, env: gym.Env, *, trust_pickle: bool = False)
             std = np.sqrt(np.asarray(norm["var"], dtype=np.float32) + norm["epsilon"])
         to_env = _to_env(meta.get("action_map"), env)
         clip = float((norm or {}).get("clip", 10.0))
-        return PolicyArtifact(path, meta, digest, policy, mean, std, clip, to_env)
+        stack = meta.get("frame_stack", 1)
+        return PolicyArtifact(path, meta, digest, policy, mean, std, clip, to_env, stack)
     if not trust_pickle:
         raise ValueError(
             f"{path} has no {side.name} sidecar, so loading it means unpickling it, which runs "

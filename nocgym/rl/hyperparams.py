@@ -30,6 +30,7 @@ OWN_KEYS = {
     "net_arch": list,
     "activation": str,
     "log_std_init": float,
+    "frame_stack": int,
 }
 # Keys that may be left out: ``max_minutes`` caps one sitting's wall-clock time (a run
 # stopped by it checkpoints and continues when the same command is given again).
@@ -47,6 +48,8 @@ ALGO_KEYS = {
         "vf_coef",
         "max_grad_norm",
         "target_kl",
+        "use_sde",
+        "sde_sample_freq",
     },
     "sac": {
         "learning_rate",
@@ -79,16 +82,24 @@ class Hyperparams:
     net_arch: list[int]
     activation: str
     log_std_init: float
+    frame_stack: int
     max_minutes: float | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def policy_kwargs(self) -> dict[str, Any]:
-        """SB3 ``policy_kwargs`` in plain JSON form (the activation by name)."""
-        return {
+        """The policy network in plain JSON form (the activation by name).
+
+        ``use_sde`` (gSDE exploration, PPO only) is the algorithm's keyword when training
+        and the policy's when a policy file is rebuilt: it shapes the saved ``log_std``.
+        """
+        kw = {
             "net_arch": list(self.net_arch),
             "activation": self.activation,
             "log_std_init": self.log_std_init,
         }
+        if self.algo_kwargs.get("use_sde"):
+            kw["use_sde"] = True
+        return kw
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -152,7 +163,8 @@ def load_hyperparams(
         raise ValueError(f"{algo} {env_id}: activation must be one of {ACTIVATIONS}")
     if not all(isinstance(n, int) and n > 0 for n in own["net_arch"]):
         raise ValueError(f"{algo} {env_id}: net_arch must be a list of layer widths")
-    for key in ("timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq"):
+    positive = ("timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq")
+    for key in (*positive, "frame_stack"):
         if own[key] < 1:
             raise ValueError(f"{algo} {env_id}: {key} must be >= 1, got {own[key]}")
     if "max_minutes" in own and not 0 < own["max_minutes"] < float("inf"):

@@ -106,22 +106,26 @@ class Run:
 
 
 # -- envs -----------------------------------------------------------------------------
-def make_env(env_id: str, profile: str) -> gym.Env:
-    """The training env: ``gym.make`` with the profile, in ``[-1, 1]`` actions."""
+def make_env(env_id: str, profile: str, frame_stack: int = 1) -> gym.Env:
+    """The training env: ``gym.make`` with the profile, in ``[-1, 1]`` actions, with the
+    last ``frame_stack`` observations in each one (``nocgym.rl.wrappers.History``)."""
     import nocgym  # noqa: F401  (registers the envs in a fresh process)
-    from nocgym.rl.wrappers import UnitActions, unit_box
+    from nocgym.rl.wrappers import History, UnitActions, unit_box
 
     env = gym.make(env_id, profile=profile)
-    return env if unit_box(env.action_space) else UnitActions(env)
+    env = env if unit_box(env.action_space) else UnitActions(env)
+    return History(env, frame_stack) if frame_stack > 1 else env
 
 
-def _monitored(env_id: str, profile: str) -> gym.Env:
+def _monitored(env_id: str, profile: str, frame_stack: int = 1) -> gym.Env:
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(make_env(env_id, profile))
+    return Monitor(make_env(env_id, profile, frame_stack))
 
 
-def vec_env(env_id: str, profile: str, n_envs: int, workers: int, seed: int) -> Any:
+def vec_env(
+    env_id: str, profile: str, n_envs: int, workers: int, seed: int, frame_stack: int = 1
+) -> Any:
     """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded."""
     from functools import partial
 
@@ -129,7 +133,7 @@ def vec_env(env_id: str, profile: str, n_envs: int, workers: int, seed: int) -> 
 
     from nocgym.rl.vec import ShardedVecEnv
 
-    fns = [partial(_monitored, env_id, profile)] * n_envs
+    fns = [partial(_monitored, env_id, profile, frame_stack)] * n_envs
     workers = max(1, min(workers, n_envs))
     venv = DummyVecEnv(fns) if workers == 1 else ShardedVecEnv(fns, workers, info_keys=INFO_KEYS)
     venv.seed(seed)
@@ -340,9 +344,9 @@ def train(
     torch.set_num_threads(1)  # small networks: threads cost more than they give
     cls = {"ppo": PPO, "sac": SAC}[algo]
     gamma = hp.algo_kwargs.get("gamma", 0.99)
-    base = vec_env(env_id, profile, hp.n_envs, workers, seed)
+    base = vec_env(env_id, profile, hp.n_envs, workers, seed, hp.frame_stack)
     eval_env = VecNormalize(  # one copy per episode, stepped together in this process
-        DummyVecEnv([lambda: _monitored(env_id, profile)] * hp.eval_episodes),
+        DummyVecEnv([lambda: _monitored(env_id, profile, hp.frame_stack)] * hp.eval_episodes),
         norm_obs=hp.norm_obs,
         norm_reward=False,
         training=False,
@@ -498,6 +502,7 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
         "action_map": action_map,
         "sb3_env_wrapper": "nocgym.rl.wrappers.UnitActions" if wrapped else None,
         "policy_kwargs": hp.policy_kwargs(),
+        "frame_stack": hp.frame_stack,
         "hyperparams": hp.as_dict(),
         "budget": {
             "timesteps": hp.timesteps,

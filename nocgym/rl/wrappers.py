@@ -1,4 +1,6 @@
-"""The action wrapper the baselines train with, for nocgym and for rl-zoo3 alike."""
+"""The wrappers the baselines train with, for nocgym and for rl-zoo3 alike: actions in
+[-1, 1] (``UnitActions``) and, where a policy needs rates, an observation history
+(``History``)."""
 
 from __future__ import annotations
 
@@ -43,3 +45,54 @@ class UnitActions(gym.ActionWrapper):
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         u = self.low + (a + 1.0) * 0.5 * (self.high - self.low)
         return u.astype(self.env.action_space.dtype)
+
+
+class ObservationHistory:
+    """The last ``n`` observations, oldest first, as one flat float32 vector.
+
+    An episode's first observation fills every slot: the history of a robot that starts
+    at rest. A memoryless policy on it sees rates (a hexrotor's velocity from motion
+    capture) that its single observation lacks.
+    """
+
+    def __init__(self, n: int, size: int) -> None:
+        if not (isinstance(n, int) and n >= 1):
+            raise ValueError(f"an observation history holds n >= 1 observations, got {n!r}")
+        self.n = n
+        self._buf = np.zeros((n, size), dtype=np.float32)
+
+    def start(self, obs: np.ndarray) -> np.ndarray:
+        self._buf[:] = obs
+        return self._buf.ravel().copy()
+
+    def push(self, obs: np.ndarray) -> np.ndarray:
+        self._buf[:-1] = self._buf[1:]
+        self._buf[-1] = obs
+        return self._buf.ravel().copy()
+
+
+class History(gym.Wrapper):
+    """Observations of the last ``n`` steps in one vector (``ObservationHistory``).
+
+    The baselines train with it where ``frame_stack`` > 1 in their hyperparameters; a
+    policy file's sidecar names ``frame_stack``, and ``nocgym.rl.artifact`` keeps the
+    same history when the policy acts.
+    """
+
+    def __init__(self, env: gym.Env, n: int) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        if not (isinstance(space, gym.spaces.Box) and len(space.shape) == 1):
+            raise ValueError(f"History needs a flat Box observation space, got {space}")
+        self.history = ObservationHistory(n, space.shape[0])
+        self.observation_space = gym.spaces.Box(
+            np.tile(space.low, n), np.tile(space.high, n), dtype=np.float32
+        )
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self.history.start(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self.history.push(obs), reward, terminated, truncated, info

@@ -11,8 +11,9 @@ Each entry holds rl-zoo3's keys (``n_timesteps``, ``n_envs``, ``policy``,
 ``normalize``, ``policy_kwargs``, ``env_wrapper``, ``env_kwargs`` with the training
 profile) and the algorithm's own keyword arguments. ``env_wrapper`` is
 ``nocgym.rl.wrappers.UnitActions``, which leaves nocgym's ``[-1, 1]`` actions as they
-are and rescales any other bounds, as ``nocgym train`` does. The files are committed;
-a test checks that they equal what this module generates.
+are and rescales any other bounds, as ``nocgym train`` does; where ``frame_stack`` > 1 it
+is followed by ``nocgym.rl.wrappers.History``, the same observation history. The files
+are committed; a test checks that they equal what this module generates.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ ZOO_KEYS = (
 )
 ACTIVATION_FN = {"tanh": "nn.Tanh", "relu": "nn.ReLU", "elu": "nn.ELU"}
 WRAPPER = "nocgym.rl.wrappers.UnitActions"
+HISTORY = "nocgym.rl.wrappers.History"  # where frame_stack > 1, after UnitActions
 
 
 def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any]:
@@ -52,7 +54,9 @@ def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any
         # rl-zoo3 adds the algorithm's gamma to these VecNormalize keywords itself
         "normalize": {"norm_obs": hp.norm_obs, "norm_reward": hp.norm_reward},
         "policy_kwargs": policy_kwargs,
-        "env_wrapper": WRAPPER,
+        "env_wrapper": WRAPPER
+        if hp.frame_stack == 1
+        else [WRAPPER, {HISTORY: {"n": hp.frame_stack}}],
         "env_kwargs": {"profile": profile},
         **hp.algo_kwargs,
     }
