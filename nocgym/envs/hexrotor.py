@@ -733,17 +733,19 @@ class HexrotorHoverEnv(HexrotorEnv):
     | ``target_quat`` | - | world<-body | attitude to hold (level, target heading) |
 
     ## Rewards
-    ``reward = reward_position + reward_attitude + reward_rate + reward_effort +
-    reward_crash`` with ``reward_position = position_weight (tolerance(d, 0, 1 m) +
+    ``reward = reward_alive + reward_position + reward_attitude + reward_rate +
+    reward_effort + reward_crash`` with ``reward_alive = alive_weight dt`` while flying,
+    ``reward_position = position_weight (tolerance(d, 0, 1 m) +
     tolerance(d, 0, success_rms)) / 2 dt`` for the distance ``d = |p - p*|``
     (``nocgym.sim.rewards.tolerance``: 1 at ``d = 0``, a Gaussian that is 0.1 one margin
     out; the first term pulls from a metre away, the second pays for the success radius),
     ``reward_attitude = -attitude_weight angle(q, q*)^2 dt``, ``reward_rate =
     -rate_weight |omega|^2 dt``, ``reward_effort = -effort_weight mean(((w - w_hover) /
     838)^2) dt`` (commands w) and ``reward_crash = -crash_penalty`` on the step that ends
-    the episode by a failure; p, q, omega are the true state. The position term is
-    positive while the vehicle flies near its target, so that a crash, which ends the
-    episode, forfeits the rest of it on top of its penalty: failing never pays.
+    the episode by a failure; p, q, omega are the true state. The alive and position
+    terms are positive while the vehicle flies, so that a crash, which ends the episode,
+    forfeits the rest of it on top of its penalty: failing never pays, and flying longer
+    pays even far from the target (what a policy learns first).
 
     ## Starting state
     Target position uniform in x, y in [-0.5, 0.5] m, z in [0.8, 1.5] m, heading
@@ -765,6 +767,7 @@ class HexrotorHoverEnv(HexrotorEnv):
     | ``duration`` | ``10.0`` | episode length [s] |
     | ``start_offset`` | ``0.1`` | largest start offset per axis [m] |
     | ``start_yaw_offset`` | ``0.2`` | largest start heading offset [rad] |
+    | ``alive_weight`` | ``1.0`` | [1/s] |
     | ``position_weight`` | ``1.0`` | [1/s] |
     | ``attitude_weight`` | ``0.1`` | [1/rad^2 s] |
     | ``rate_weight`` | ``0.01`` | [s/rad^2] |
@@ -787,6 +790,7 @@ class HexrotorHoverEnv(HexrotorEnv):
         duration: float = HOVER_SECONDS,
         start_offset: float = 0.1,
         start_yaw_offset: float = 0.2,
+        alive_weight: float = 1.0,
         position_weight: float = 1.0,
         attitude_weight: float = 0.1,
         rate_weight: float = 0.01,
@@ -800,6 +804,7 @@ class HexrotorHoverEnv(HexrotorEnv):
         if start_offset < 0 or start_yaw_offset < 0:
             raise ValueError("start_offset and start_yaw_offset must be >= 0")
         self.start_offset, self.start_yaw_offset = start_offset, start_yaw_offset
+        self.alive_weight = alive_weight
         self.position_weight, self.attitude_weight = position_weight, attitude_weight
         self.rate_weight, self.success_rms = rate_weight, success_rms
         self.target_position, self.target_quat = np.zeros(3), np.array([1.0, 0, 0, 0])
@@ -840,6 +845,7 @@ class HexrotorHoverEnv(HexrotorEnv):
         # term that pulls from a metre away, a fine one for the success radius.
         near = tolerance(d, 0.0, POSITION_MARGIN) + tolerance(d, 0.0, self.success_rms)
         return {
+            "reward_alive": self.alive_weight * dt,
             "reward_position": self.position_weight * 0.5 * near * dt,
             "reward_attitude": -self.attitude_weight * angle * angle * dt,
             "reward_rate": -self.rate_weight * float(w @ w) * dt,
