@@ -65,3 +65,44 @@ def test_controllers_without_the_interface_are_refused():
         build("nocgym/Joint-v0", kind="class", target="bench_helpers.Echo")
     with pytest.raises(ValueError, match="has no 'Nope'"):
         build("nocgym/Joint-v0", kind="class", target="bench_helpers:Nope")
+
+
+def test_a_row_over_training_seeds_takes_one_run_per_suite_seed_and_names_it(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    shipped = Path(__file__).parent.parent / "leaderboards" / "policies" / "ppo"
+    for t in (3, 5):
+        folder = tmp_path / f"seed{t}"
+        folder.mkdir()
+        for suffix in (".zip", ".json"):
+            shutil.copyfile(shipped / f"Joint-v0{suffix}", folder / f"Joint-v0{suffix}")
+    spec = PolicySpec(name="ppo", kind="sb3", training_seeds=(3, 5),
+                      path=str(tmp_path / "seed{training_seed}" / "{env}.zip"))
+    env = gym.make("nocgym/Joint-v0")
+    for seed, trained in ((0, 3), (1, 5), (2, 3), (7, 5)):
+        policy = spec.build(env, "nocgym/Joint-v0", seed)
+        assert policy.identity["training_seed"] == trained
+        assert policy.identity["file"] == str(tmp_path / f"seed{trained}" / "Joint-v0.zip")
+    assert spec.applies_to("nocgym/Joint-v0")
+    (tmp_path / "seed5" / "Joint-v0.zip").unlink()
+    skipping = PolicySpec(name="ppo", kind="sb3", training_seeds=(3, 5), skip_missing=True,
+                          path=str(tmp_path / "seed{training_seed}" / "{env}.zip"))
+    assert not skipping.applies_to("nocgym/Joint-v0")  # a row is all of its runs or none
+    with pytest.raises(ValueError, match="does not exist"):
+        spec.build(env, "nocgym/Joint-v0", 1)
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        (dict(kind="sb3", path="p/{env}.zip", training_seeds=(0, 1)), "a path with"),
+        (dict(kind="sb3", path="s{training_seed}/{env}.zip"), "needs training_seeds"),
+        (dict(kind="zero", training_seeds=(0,)), "need kind 'sb3'"),
+        (dict(kind="sb3", path="s{training_seed}.zip", training_seeds=(0, 0)), "repeat"),
+        (dict(kind="sb3", path="s{training_seed}.zip", training_seeds=(-1,)), "integers >= 0"),
+    ],
+)
+def test_training_seeds_that_cannot_name_their_files_are_refused(spec, match):
+    with pytest.raises(ValueError, match=match):
+        PolicySpec(name="ppo", **spec)

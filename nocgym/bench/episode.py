@@ -83,7 +83,8 @@ def hardware_of(env: gym.Env) -> dict[str, str]:
 
 
 def _row(task: Task) -> tuple:
-    return (task.env_id, task.profile, repr(task.policy))  # the spec holds dicts: no hash
+    # the spec holds dicts (no hash); a row with training seeds has a policy per seed
+    return (task.env_id, task.profile, repr(task.policy), task.policy.training_seed_for(task.seed))
 
 
 def build(task: Task) -> tuple[gym.Env, Policy]:
@@ -93,7 +94,7 @@ def build(task: Task) -> tuple[gym.Env, Policy]:
         _CACHE.move_to_end(key)
         return _CACHE[key]
     env = task.policy.make_env(task.env_id, task.profile)
-    policy = task.policy.build(env, task.env_id)
+    policy = task.policy.build(env, task.env_id, task.seed)
     _CACHE[key] = (env, policy)
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)[1][0].close()

@@ -167,6 +167,10 @@ class PolicySpec:
     envs: the env ids this row applies to (empty: all of the suite's).
     env_kwargs: keyword arguments of ``gym.make`` for this row's episodes, such as
         ``{"action_mode": "pd_ff"}`` (not ``profile``: the suite's profiles set it).
+    training_seeds: for ``sb3``, the training runs of one row: ``path`` holds
+        ``{training_seed}``, and the episodes of suite seed ``s`` use training seed
+        ``training_seeds[s % len(training_seeds)]``, so that the row's confidence
+        intervals span training and evaluation seeds alike.
     """
 
     name: str
@@ -180,9 +184,20 @@ class PolicySpec:
     skip_missing: bool = False
     envs: tuple[str, ...] = ()
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    training_seeds: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         where = f"policy {self.name!r}"
+        seeds = self.training_seeds
+        if not all(isinstance(t, int) and not isinstance(t, bool) and t >= 0 for t in seeds):
+            raise ValueError(f"{where}: training_seeds must be integers >= 0, got {seeds!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"{where}: training_seeds repeat a seed: {list(seeds)}")
+        if seeds and (self.kind != "sb3" or "{training_seed}" not in (self.path or "")):
+            raise ValueError(f"{where}: training_seeds need kind 'sb3' and a path with "
+                             "{training_seed}")
+        if not seeds and "{training_seed}" in (self.path or ""):
+            raise ValueError(f"{where}: a path with {{training_seed}} needs training_seeds")
         if not isinstance(self.env_kwargs, dict) or not all(
             isinstance(k, str) for k in self.env_kwargs
         ):
@@ -204,7 +219,14 @@ class PolicySpec:
         """Whether this row runs on ``env_id`` (its ``envs``, and its file if it skips)."""
         if self.envs and env_id not in self.envs:
             return False
-        return not (self.skip_missing and not self.file_for(env_id).is_file())
+        if not self.skip_missing:
+            return True
+        return all(self.file_for(env_id, t).is_file() for t in self.training_seeds or (None,))
+
+    def training_seed_for(self, seed: int) -> int | None:
+        """The training run whose policy acts in the episodes of suite seed ``seed``."""
+        seeds = self.training_seeds
+        return seeds[seed % len(seeds)] if seeds else None
 
     def make_env(self, env_id: str, profile: str) -> gym.Env:
         """``gym.make(env_id, profile=profile, **env_kwargs)``; ``ValueError`` if refused."""
@@ -218,9 +240,10 @@ class PolicySpec:
                 f"{env_id} with profile {profile!r}{options}: {type(e).__name__}: {e}"
             ) from None
 
-    def file_for(self, env_id: str) -> Path:
+    def file_for(self, env_id: str, training_seed: int | None = None) -> Path:
         assert self.path is not None
-        return Path(self.path.replace("{env}", env_id.split("/")[-1]))
+        path = self.path.replace("{env}", env_id.split("/")[-1])
+        return Path(path.replace("{training_seed}", str(training_seed)))
 
     def _construct(self, what: str, make: Any) -> Any:
         """``make()``, any exception turned into a ``ValueError`` that names the row."""
@@ -231,8 +254,9 @@ class PolicySpec:
                 f"policy {self.name!r}: {what} failed: {type(e).__name__}: {e}"
             ) from None
 
-    def build(self, env: gym.Env, env_id: str) -> Policy:
-        """The policy for ``env`` (an instance of ``env_id``); ``ValueError`` if it cannot be."""
+    def build(self, env: gym.Env, env_id: str, seed: int = 0) -> Policy:
+        """The policy for ``env`` (an instance of ``env_id``) in the episodes of suite seed
+        ``seed``; ``ValueError`` if it cannot be built."""
         import nocgym
 
         identity: dict[str, Any] = {"name": self.name, "kind": self.kind}
@@ -261,7 +285,8 @@ class PolicySpec:
         else:
             from nocgym.rl.artifact import load_artifact
 
-            path = self.file_for(env_id)
+            training_seed = self.training_seed_for(seed)
+            path = self.file_for(env_id, training_seed)
             artifact = load_artifact(path, env, trust_pickle=self.trust_pickle)
             budget = artifact.meta.get("budget", {})
             identity |= {
@@ -271,6 +296,8 @@ class PolicySpec:
                 "trained_steps": budget.get("timesteps_done"),
                 "trained_seconds": budget.get("wall_seconds"),
             }
+            if training_seed is not None:
+                identity["training_seed"] = training_seed
             if artifact.meta.get("env_id") not in (None, env_id):
                 raise ValueError(f"{path} was trained on {artifact.meta['env_id']}, not {env_id}")
             policy = SB3Policy(artifact, identity)

@@ -162,7 +162,7 @@ def preflight(suite: Suite) -> dict[tuple[str, str], dict[str, Any]]:
 
     Raises ``ValueError`` naming the env, profile or policy that cannot be built: an
     unknown profile or env option, a missing or unloadable policy file, a class that
-    does not import. Returns the policy identity per (env id, policy name).
+    does not import. Returns the policy identity per (env id, policy name, training seed).
     """
     identities = {}
     for env_id in suite.envs:
@@ -171,14 +171,16 @@ def preflight(suite: Suite) -> dict[tuple[str, str], dict[str, Any]]:
             for profile in suite.profiles[1:]:  # the first one is built for every policy below
                 spec.make_env(env_id, profile).close()
         for spec in specs:
-            env = spec.make_env(env_id, suite.profiles[0])
-            try:
-                policy = spec.build(env, env_id)
-            except ValueError as e:
-                raise ValueError(f"policy {spec.name!r} on {env_id}: {e}") from None
-            finally:
-                env.close()
-            identities[(env_id, spec.name)] = policy.identity
+            for seed in range(max(1, len(spec.training_seeds))):  # one per training run
+                env = spec.make_env(env_id, suite.profiles[0])
+                try:
+                    policy = spec.build(env, env_id, seed)
+                except ValueError as e:
+                    raise ValueError(f"policy {spec.name!r} on {env_id}: {e}") from None
+                finally:
+                    env.close()
+                key = (env_id, spec.name, policy.identity.get("training_seed"))
+                identities[key] = policy.identity
     return identities
 
 
@@ -277,7 +279,8 @@ def run_suite(
             for key, r in done.items():
                 if key not in wanted:
                     continue
-                now = identities.get((r["env_id"], r["policy"]["name"]))
+                policy = r["policy"]
+                now = identities.get((r["env_id"], policy["name"], policy.get("training_seed")))
                 if now is not None and identity_fields(now) != identity_fields(r["policy"]):
                     raise ValueError(
                         f"{store.path} holds episodes of policy {r['policy']['name']!r} on "

@@ -251,6 +251,10 @@ def _policy(table: Any, where: str, index: int) -> PolicySpec:
     for key in ("trust_pickle", "skip_missing"):
         if not isinstance(kw.get(key, False), bool):
             raise _fail(where, f"policies[{index}].{key} must be true or false")
+    if "training_seeds" in kw:
+        if not isinstance(kw["training_seeds"], list):
+            raise _fail(where, f"policies[{index}].training_seeds must be a list of integers")
+        kw["training_seeds"] = tuple(kw["training_seeds"])
     try:
         return PolicySpec(**kw)
     except (TypeError, ValueError) as e:
