@@ -65,9 +65,11 @@ def _number(x: object) -> bool:
 
 
 def learning_curves(curves: Path, path: Path) -> Path | None:
-    """Evaluation return vs env steps of every training curve in ``curves/<algo>/*.json``."""
-    found: dict[str, dict[str, dict]] = defaultdict(dict)
-    for file in sorted(curves.glob("*/*.json")):
+    """Evaluation return vs env steps of every training curve under ``curves``
+    (``ALGO/PROFILE/seedS/ENV.json``): one panel per env, one colour per (algorithm,
+    training profile), one line per training seed."""
+    found: dict[str, dict[tuple, list[dict]]] = defaultdict(lambda: defaultdict(list))
+    for file in sorted(curves.glob("**/*.json")):
         try:
             data = json.loads(file.read_text(encoding="utf-8"))
         except (OSError, ValueError) as e:
@@ -82,24 +84,27 @@ def learning_curves(curves: Path, path: Path) -> Path | None:
         for key in ("env_id", "algo"):
             if not isinstance(data.get(key), str):
                 raise ValueError(f"training curve {file}: {key} must be a string")
-        found[data["env_id"]][data["algo"]] = data
+        found[data["env_id"]][(data["algo"], str(data.get("profile", "")))].append(data)
     if not found:
         return None
     n = len(found)
     cols = min(4, n)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 3.0 * rows), squeeze=False)
-    for ax, (env_id, algos) in zip(axes.flat, sorted(found.items()), strict=False):
-        for algo, data in sorted(algos.items()):
-            t, m = data["timesteps"], data["return_mean"]
-            s = data["return_std"]
-            ax.plot(t, m, "o-", ms=3, label=algo.upper())
-            ax.fill_between(
-                t,
-                [a - b for a, b in zip(m, s, strict=True)],
-                [a + b for a, b in zip(m, s, strict=True)],
-                alpha=0.2,
-            )
+    for ax, (env_id, runs) in zip(axes.flat, sorted(found.items()), strict=False):
+        for color, ((algo, profile), seeds) in enumerate(sorted(runs.items())):
+            label = f"{algo.upper()} {profile} ({len(seeds)} seeds)"
+            for i, data in enumerate(seeds):
+                t, m = data["timesteps"], data["return_mean"]
+                s = data["return_std"]
+                ax.plot(t, m, "o-", ms=2, lw=1, color=f"C{color}", label=None if i else label)
+                ax.fill_between(
+                    t,
+                    [a - b for a, b in zip(m, s, strict=True)],
+                    [a + b for a, b in zip(m, s, strict=True)],
+                    color=f"C{color}",
+                    alpha=0.1,
+                )
         ax.set_title(env_id.split("/")[-1], fontsize=FONT + 1)
         ax.set_xlabel("env steps", fontsize=FONT)
         ax.set_ylabel("eval return", fontsize=FONT)

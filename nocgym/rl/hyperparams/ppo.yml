@@ -308,13 +308,13 @@ nocgym/HyQ-WalkTo-v0:
   clip_range: 0.2
   ent_coef: 0.0
 nocgym/Joint-v0:
-  n_timesteps: 2000000
+  n_timesteps: 1000000
   n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
     norm_reward: true
-  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.5)
+  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.0)
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
@@ -326,3 +326,5 @@ nocgym/Joint-v0:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
+  use_sde: true
+  sde_sample_freq: 16
