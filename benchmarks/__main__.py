@@ -23,6 +23,7 @@ from benchmarks import (
     quadruped_reference,
     reference_controllers,
     rl_throughput,
+    robustness,
     runner_overhead,
     runner_ray_scaling,
 )
@@ -63,6 +64,12 @@ def main() -> int:
             else []
         ) == 0,
         mpc_bad_observation.main(["--worst"]) == 0,
+        robustness.main(
+            ["--seeds", "1", "--out", "out/bench/robustness_quick.json",
+             "--figure", "out/bench/robustness_quick.png"]
+            if args.quick
+            else []
+        ) == 0,
     ]
     return 0 if all(ok) else 1
 

@@ -71,7 +71,7 @@ def test_a_row_over_training_seeds_takes_one_run_per_suite_seed_and_names_it(tmp
     import shutil
     from pathlib import Path
 
-    shipped = Path(__file__).parent.parent / "leaderboards" / "policies" / "ppo"
+    shipped = Path(__file__).parent.parent / "leaderboards/policies/ppo/nominal/seed0"
     for t in (3, 5):
         folder = tmp_path / f"seed{t}"
         folder.mkdir()

@@ -64,10 +64,13 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
     tagged = {i for i, r in nocgym.ENVS.items() if "leaderboard" in r.tags}
     # The first command shows MPC against learned policies across the hardware gap.
     assert set(quick.envs) <= tagged and set(quick.profiles) == {"ideal", "nominal", "harsh"}
-    assert {p.name for p in quick.policies} == {"mpc", "ppo", "reference", "zero"}
+    assert {p.name for p in quick.policies} == {"mpc", "ppo", "ppo-ideal", "reference", "zero"}
     board = load_suite("leaderboard")
-    assert set(board.profiles) == {"nominal", "ideal"} and len(board.seeds) >= 10
-    assert {p.name for p in board.policies} >= {"reference", "ppo", "sac", "zero"}
+    assert set(board.profiles) == {"ideal", "nominal", "harsh"} and len(board.seeds) >= 10
+    assert {p.name for p in board.policies} >= {"reference", "ppo", "ppo-ideal", "zero"}
+    # the hardware-gap matrix: each learned row spans three training runs
+    assert all(len(p.training_seeds) >= 3 for p in board.policies if p.kind == "sb3")
+    assert set(load_suite("leaderboard-mpc").profiles) == set(board.profiles)
     parts = [set(load_suite(n).envs) for n in ("leaderboard-quadruped", "leaderboard-fiducial")]
     assert set(board.envs).union(*parts) == tagged  # together, every leaderboard env
     assert sum(map(len, [board.envs, *parts])) == len(tagged)  # each in one suite

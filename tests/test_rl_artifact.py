@@ -172,7 +172,9 @@ def test_unit_actions_passes_normalized_actions_and_rescales_physical_bounds():
         UnitActions(gym.make("CartPole-v1"))
 
 
-@pytest.mark.parametrize("path", sorted(SHIPPED.glob("*/*.zip")), ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", sorted(SHIPPED.glob("*/*/seed*/*.zip")), ids=lambda p: "-".join(p.parts[-4:])
+)
 def test_shipped_policies_load_and_act_within_the_env_bounds(path):
     meta = json.loads(sidecar_of(path).read_text())
     env = gym.make(meta["env_id"])
@@ -253,3 +255,16 @@ def test_a_history_policy_refuses_an_env_with_other_observations(tmp_path):
     path, _ = _write_stacked(tmp_path, gym.make(ENV), 3)
     with pytest.raises(ValueError, match="observations"):
         load_artifact(path, gym.make("nocgym/Hexrotor-GoTo-v0"))
+
+
+def test_shipped_policies_come_in_three_training_runs_that_each_passed_their_evaluation():
+    runs = {}
+    for path in SHIPPED.glob("*/*/seed*/*.zip"):
+        algo, profile, _, name = path.parts[-4:]
+        runs.setdefault((algo, profile, name), []).append(json.loads(sidecar_of(path).read_text()))
+    assert runs, "no policies are shipped"
+    for key, metas in runs.items():
+        assert len(metas) >= 3, key
+        for meta in metas:  # a finished budget, and its last evaluation on record
+            assert meta["budget"]["timesteps_done"] >= meta["budget"]["timesteps"], key
+            assert meta["final_eval"]["success_rate"] is not None, key

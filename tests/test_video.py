@@ -12,7 +12,7 @@ from nocgym import video as vid
 from nocgym.cli import main
 
 JOINT = "nocgym/Joint-v0"
-PPO_JOINT = Path(__file__).parents[1] / "leaderboards/policies/ppo/Joint-v0.zip"
+PPO_JOINT = Path(__file__).parents[1] / "leaderboards/policies/ppo/nominal/seed0/Joint-v0.zip"
 
 
 def test_record_renders_at_the_asked_times_and_measures_motion():
@@ -94,7 +94,7 @@ def test_mpc_and_a_policy_file_drive_the_video(tmp_path):
     rec = vid.record(JOINT, [0.0, 0.05], width=32, height=24, policy="mpc")
     assert rec.policy == "mpc" and len(rec.frames) == 2
     rec = vid.record(JOINT, [0.0, 0.05], width=32, height=24, policy=str(PPO_JOINT))
-    assert rec.policy == "ppo/Joint-v0" and len(rec.frames) == 2
+    assert rec.policy == "seed0/Joint-v0" and len(rec.frames) == 2
     spec = vid.policy_spec("nocgym/HyQ-Trot-v0", "mpc")  # the quadruped NMPC's action mode
     assert spec.env_kwargs == {"action_mode": "pd_ff"}
     assert vid.policy_spec("nocgym/Hexrotor-Hover-v0", "mpc").env_kwargs == {}

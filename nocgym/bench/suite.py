@@ -5,7 +5,7 @@ A suite is a TOML file::
     name = "leaderboard"                 # records are labelled with it
     envs = ["leaderboard"]               # env ids, or tags of the registrations
     exclude = ["quadruped"]              # optional: ids or tags to leave out
-    profiles = ["nominal", "ideal"]
+    profiles = ["ideal", "nominal", "harsh"]
     seeds = 10                           # 0..9, or a list such as [0, 4, 7]
     episodes = 1                         # episodes per seed
     latency = "none"                     # "none", "measured", seconds, or a list of them
@@ -17,7 +17,8 @@ A suite is a TOML file::
     [[policies]]
     name = "ppo"
     kind = "sb3"
-    path = "leaderboards/policies/ppo/{env}.zip"
+    path = "leaderboards/policies/ppo/nominal/seed{training_seed}/{env}.zip"
+    training_seeds = [0, 1, 2]           # suite seed s runs training seed s % 3
 
     [[policies]]
     name = "mpc"
