@@ -19,6 +19,7 @@ frame strip of each (``nocgym.frames``) into FOLDER (``docs/img``).
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -89,13 +90,28 @@ def policy_spec(env_id: str, policy: str):
     )
 
 
+def learned_policy_files(name: str) -> dict[str, str]:
+    """The shipped PPO policies of env ``name`` (``Joint-v0``) shown on its pages: trained
+    under nominal hardware (``ppo``) and in the off-the-shelf simulator (``ppo-ideal``),
+    training seed 0 of each."""
+    folder = Path(nocgym.__file__).parents[1] / "leaderboards" / "policies" / "ppo"
+    return {
+        "ppo": str(folder / "nominal" / "seed0" / f"{name}.zip"),
+        "ppo-ideal": str(folder / "ideal" / "seed0" / f"{name}.zip"),
+    }
+
+
 def policy_label(policy: str) -> str:
-    """The name shown on pictures: ``reference``, ``mpc``, ``zero``, or ``ppo/FILE`` for a
-    file in a folder named after its algorithm."""
+    """The name shown on pictures: ``reference``, ``mpc``, ``zero``; for a policy file,
+    ``ALGO (trained PROFILE, seed S)`` from its sidecar, else the file's folder and name."""
     if not policy.endswith(".zip"):
         return policy
     p = Path(policy)
-    return f"{p.parent.name}/{p.stem}" if p.parent.name else p.stem
+    try:
+        meta = json.loads(p.with_suffix(".json").read_text())
+        return f"{meta['algo']} (trained {meta['profile']}, seed {meta['seed']})"
+    except (OSError, ValueError, KeyError, TypeError):
+        return f"{p.parent.name}/{p.stem}" if p.parent.name else p.stem
 
 
 def episode_seconds(env_id: str, env: Any | None = None) -> float:
@@ -538,8 +554,9 @@ def docs_pictures(
     cache: str | Path | None = None,
     log: Callable[[str], None] = print,
 ) -> list[dict[str, Any]]:
-    """Writes the README's pictures of every env into ``folder``: ``ID-reference.gif``
-    and, where MPCPolicy has a model, ``ID-mpc.gif`` (the first ``seconds`` at ``fps``,
+    """Writes the README's pictures of every env into ``folder``: ``ID-reference.gif``,
+    where MPCPolicy has a model ``ID-mpc.gif``, and where PPO is shipped ``ID-ppo.gif``
+    and ``ID-ppo-ideal.gif`` (``learned_policy_files``; the first ``seconds`` at ``fps``,
     320 x 240, at half the rate where a GIF would be larger than ``max_bytes``), and the
     frame strip ``ID.png`` of the MPC (else of the reference) over the first
     ``strip_seconds`` of the episode, from the same run as its GIF (its frames and
@@ -553,16 +570,18 @@ def docs_pictures(
     for env_id in env_ids or list(nocgym.ENVS):
         check_env_id(env_id)
         name = env_id.split("/")[-1]
-        policies = ["reference"] + (["mpc"] if env_id in MPC_ENVS else [])
-        for policy in policies:
+        classic = ["reference"] + (["mpc"] if env_id in MPC_ENVS else [])
+        files = {p: f for p, f in learned_policy_files(name).items() if Path(f).is_file()}
+        for policy in classic + list(files):
+            source = files.get(policy, policy)
             times = np.arange(int(np.floor(seconds * fps + 1e-9)) + 1) / fps
-            strip = policy == policies[-1]
+            strip = policy == classic[-1]
             span = min(episode_seconds(env_id), strip_seconds)
             if strip and span > seconds:  # sparser frames after the GIF's, for the strip
                 more = np.linspace(seconds, span, strip_candidates + 1)[1:]
                 times = np.concatenate([times, more])
             rec = _cached(cache, f"{name}-{policy}", times,
-                          lambda e=env_id, t=times, p=policy: record(e, t, policy=p))
+                          lambda e=env_id, t=times, p=source: record(e, t, policy=p))
             gif = folder / f"{name}-{policy}.gif"
             size, rate = write_capped(rec.subset(rec.times <= seconds + 1e-9), gif, fps,
                                       max_bytes)

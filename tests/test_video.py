@@ -94,7 +94,7 @@ def test_mpc_and_a_policy_file_drive_the_video(tmp_path):
     rec = vid.record(JOINT, [0.0, 0.05], width=32, height=24, policy="mpc")
     assert rec.policy == "mpc" and len(rec.frames) == 2
     rec = vid.record(JOINT, [0.0, 0.05], width=32, height=24, policy=str(PPO_JOINT))
-    assert rec.policy == "seed0/Joint-v0" and len(rec.frames) == 2
+    assert rec.policy == "ppo (trained nominal, seed 0)" and len(rec.frames) == 2
     spec = vid.policy_spec("nocgym/HyQ-Trot-v0", "mpc")  # the quadruped NMPC's action mode
     assert spec.env_kwargs == {"action_mode": "pd_ff"}
     assert vid.policy_spec("nocgym/Hexrotor-Hover-v0", "mpc").env_kwargs == {}
@@ -224,7 +224,8 @@ def test_the_readme_pictures_of_an_env(tmp_path, monkeypatch):
               "max_bytes": 1, "cache": tmp_path / "cache", "log": lambda line: None}
     rows = vid.docs_pictures(tmp_path, [JOINT], **kwargs)
     files = [Path(r["file"]).name for r in rows]
-    assert files == ["Joint-v0-reference.gif", "Joint-v0-mpc.gif", "Joint-v0.png"]
+    assert files == ["Joint-v0-reference.gif", "Joint-v0-mpc.gif", "Joint-v0.png",
+                     "Joint-v0-ppo.gif", "Joint-v0-ppo-ideal.gif"]  # the shipped PPO runs
     gif = Image.open(tmp_path / "Joint-v0-mpc.gif")
     # larger than max_bytes at 10 fps: every other frame at 5 fps
     assert (rows[1]["fps"], gif.n_frames, gif.info["duration"]) == (5, 2, 200)

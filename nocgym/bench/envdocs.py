@@ -82,12 +82,17 @@ def env_page(env_id: str, frames: Path | None, videos: dict[str, Path] | None = 
 PICTURES = Path("docs/img")  # strips and animated pictures (``nocgym video docs/img``)
 
 
+# Policies with a GIF per env (docs/img/ENV-POLICY.gif): ppo is trained under nominal,
+# ppo-ideal in the off-the-shelf simulator, both shown under nominal hardware.
+VIDEO_POLICIES = ("reference", "mpc", "ppo", "ppo-ideal")
+
+
 def videos_of(env_id: str, relative_to: Path, pictures: Path = PICTURES) -> dict[str, Path]:
     """The animated pictures of ``env_id`` by policy, as paths relative to a folder."""
     name = env_id.split("/")[-1]
     return {
         policy: Path(os.path.relpath(gif, relative_to))
-        for policy in ("reference", "mpc")
+        for policy in VIDEO_POLICIES
         if (gif := pictures / f"{name}-{policy}.gif").is_file()
     }
 
