@@ -99,7 +99,9 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
         sb3_action, _ = model.predict(obs, deterministic=True)
         ours = artifact.predict(raw)
         np.testing.assert_allclose(sb3_action[0], ours, rtol=1e-5, atol=1e-6)
-        obs, *_ = venv.step(sb3_action)
+        # Both envs take the same command, so that their states stay equal and each step
+        # compares the two loaders on one observation.
+        obs, *_ = venv.step(ours[None])
         raw, *_ = env.step(ours)
 
 
