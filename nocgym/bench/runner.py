@@ -236,11 +236,14 @@ def _ray(
             if nxt is not None:
                 pending.append(remote.remote(nxt))
     finally:
-        for ref in pending:  # stopped early: end the episodes still running
-            with contextlib.suppress(Exception):
-                ray.cancel(ref, force=True)
         if started_here:
+            # Shutting down the cluster started here ends its workers. Cancelling first
+            # would race Ray's own completion callbacks, a race that aborts the driver.
             ray.shutdown()
+        else:  # someone else's cluster: end the episodes still running, leave the rest
+            for ref in pending:
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
 
 
 def run_suite(
