@@ -74,3 +74,29 @@ def test_a_quadruped_cost_must_choose_its_terminal_cost():
     with pytest.raises(ValueError, match="contact"):
         MPCPolicy(env, cost={"contact": {"stiffness_sharpness": 0.0}})
     env.close()
+
+
+def test_gnms_trotting_keeps_its_preparation_and_the_reference_moves_with_the_command():
+    """A GNMS update on a trot keeps the linearization its previous step prepared (the
+    plan it predicted for now is the plan it meets, the ground estimate aside), and the
+    reference pose advances at the commanded speed whatever the update rate."""
+    env = gym.make("nocgym/ANYmal-Trot-v0", action_mode="pd_ff", duration=0.5)
+    command = env.unwrapped.obs_layout["command"].slice  # the joystick, held at 0.3 m/s
+    policy = MPCPolicy(env, cost={"solver": {"threads": 1, "method": "gnms"}})
+    prepares = []
+    prepare = policy.ocp.prepare
+    policy.ocp.prepare = lambda: prepares.append(1) or prepare()
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    anchors = []
+    for _ in range(120):
+        obs[command] = (0.3, 0.0, 0.0)
+        obs, *_ = env.step(policy.act(obs))
+        anchors.append(policy.task._anchor[:2].copy())
+    env.close()
+    updates = len(policy.solves)
+    assert updates == 60 and policy.failures == 0
+    assert len(prepares) <= updates + 5  # one per update, a few where the window changes
+    # 119 control steps of 2.5 ms at 0.3 m/s from the first plan's anchor.
+    moved = float(np.linalg.norm(anchors[-1] - anchors[0]))
+    assert moved == pytest.approx(0.3 * 119 * 0.0025, rel=1e-6)

@@ -195,6 +195,32 @@ def test_step_sensitivities_match_finite_differences(robot):
     assert np.abs(B - B_fd).max() < 1e-6 * max(1e-3, np.abs(B_fd).max())
 
 
+def test_node_linearization_keeps_the_step_and_approximates_its_sensitivities(robot):
+    """One linearization per node, at its middle substep: the step is the exact one, its
+    sensitivities within 10 % of the exact chain near standing, shrinking with the node
+    time step, and identical to it for one substep."""
+    spec, model, height = robot
+    rng = np.random.default_rng(5)
+    x = standing_state(spec, height, rng, 0.02)
+    u = rng.uniform(-30, 30, 12)
+    errors = []
+    for dt in (0.004, 0.002):
+        exact = _nmpc.Solver(model, 1, dt, "symplectic_euler", 4)
+        node = _nmpc.Solver(model, 1, dt, "symplectic_euler", 4)
+        node.set_node_linearization(True)
+        xn, A, B = exact.step(x, u)
+        yn, A_node, B_node = node.step(x, u)
+        np.testing.assert_allclose(yn, xn, rtol=1e-12, atol=1e-12)  # ABA vs its derivatives
+        errors.append(max(np.abs(A_node - A).max() / np.abs(A - np.eye(NX)).max(),
+                          np.abs(B_node - B).max() / np.abs(B).max()))
+    assert errors[0] < 0.1  # of the largest entry
+    assert 0 < errors[1] < errors[0] / 1.6  # shrinks with the node time step
+    one, one_node = (_nmpc.Solver(model, 1, 0.001, "symplectic_euler", 1) for _ in range(2))
+    one_node.set_node_linearization(True)
+    for a, b in zip(one.step(x, u), one_node.step(x, u), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_threads_give_the_same_solution(robot):
     spec, model, height = robot
     x = standing_state(spec, height - 0.004)

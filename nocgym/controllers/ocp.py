@@ -37,6 +37,7 @@ from nocgym.controllers import _nmpc
 
 INTEGRATORS = ("euler", "rk4", "symplectic_euler", "discrete")
 METHODS = ("ilqr", "gnms")
+LINEARIZATIONS = ("substep", "node")
 
 
 @dataclass(frozen=True)
@@ -200,6 +201,19 @@ class OptimalControlProblem:
     def set_threads(self, threads: int) -> None:
         """Threads for the sensitivities and the cost quadratization (per node, OpenMP)."""
         self.solver.set_threads(int(threads))
+
+    def set_linearization(self, linearization: str) -> None:
+        """Where the dynamics are linearized for a node's sensitivities: ``"substep"``
+        (default) at every integrator step, chained exactly, or ``"node"`` once, at the
+        node's middle substep, and carried over all its substeps (``A = a^S``,
+        ``B = sum a^i b``). ``"node"`` evaluates the model's derivatives once per node
+        instead of ``substeps`` times; rollouts and defects stay exact, the sensitivities
+        are an approximation (Gauss-Newton with an inexact Jacobian)."""
+        if linearization not in LINEARIZATIONS:
+            raise ValueError(
+                f"unknown linearization {linearization!r}; choose from {LINEARIZATIONS}"
+            )
+        self.solver.set_node_linearization(linearization == "node")
 
     # -- initial policies (thesis Algorithm 2) ------------------------------------------
     def lqr(self, x: Any, u: Any, Q: Any = None, R: Any = None) -> tuple[np.ndarray, np.ndarray]:

@@ -75,6 +75,7 @@ struct SolverIface {
   virtual double cost(const RowMat& xs, const RowMat& us) const = 0;
   virtual double rollout(const VectorXd& x0) = 0;
   virtual void set_threads(int n) = 0;
+  virtual void set_node_linearization(bool on) = 0;
 };
 
 template <int NX, int NU>
@@ -257,6 +258,7 @@ struct SolverImpl : SolverIface {
     s.model->reserve_threads(n);
     s.threads = n;
   }
+  void set_node_linearization(bool on) override { s.node_linearization = on; }
 };
 
 std::unique_ptr<SolverIface> make_solver(std::shared_ptr<ModelBase> model, int N, double dt,
@@ -527,5 +529,7 @@ PYBIND11_MODULE(_nmpc, m) {
       .def("cost", &SolverIface::cost, py::arg("states"), py::arg("inputs"))
       .def("rollout", &SolverIface::rollout, py::arg("x0"))
       .def("set_threads", &SolverIface::set_threads, py::arg("threads"),
-           "Threads for the sensitivities and the cost (OpenMP).");
+           "Threads for the sensitivities and the cost (OpenMP).")
+      .def("set_node_linearization", &SolverIface::set_node_linearization, py::arg("on"),
+           "Sensitivities from one linearization per node instead of one per substep.");
 }

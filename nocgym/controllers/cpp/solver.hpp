@@ -101,6 +101,10 @@ class Solver {
   double tolerance = 1e-3;  // converged when max |feedforward increment| is below
   int max_line_search = 10;
   int threads = 1;  // for the sensitivities and the cost quadratization
+  // Sensitivities of a node from one linearization, at its middle substep, carried over
+  // all its substeps (a^S, sum a^i b), instead of one per substep: the node's step itself
+  // stays exact, its derivative is an approximation.
+  bool node_linearization = false;
   double alpha_decay = 2.0;
   double merit_defect_weight = 1e3;
   // -- solution: u = us[k] + K[k] (x - xs[k]) --------------------------------------------
@@ -173,6 +177,35 @@ class Solver {
     X x = x0;
     MatA a(nx, nx), t(nx, nx);
     MatB b(nx, nu), tb(nx, nu);
+    if (Ad && node_linearization) {
+      // The substeps' sensitivity taken at the middle one (closer to the exact chain than
+      // the node's start), then raised to the node: a^S and (I + a + ... + a^(S-1)) b.
+      const int mid = substeps / 2;
+      for (int s = 0; s < substeps; ++s) {
+        single(x, u, h, xn, s == mid ? &a : nullptr, s == mid ? &b : nullptr);
+        x = xn;
+      }
+      // By doubling over the bits of S (P_k = a^k, G_k = sum_{i<k} a^i b): G_2k = G_k +
+      // P_k G_k, P_2k = P_k^2, G_k+1 = b + a G_k, P_k+1 = a P_k; 4 substeps take 2+2
+      // products instead of 3+3.
+      *Ad = a;
+      *Bd = b;
+      int bit = 0;
+      while ((substeps >> (bit + 1)) != 0) ++bit;
+      for (--bit; bit >= 0; --bit) {
+        tb.noalias() = *Ad * *Bd;
+        *Bd += tb;
+        t.noalias() = *Ad * *Ad;
+        Ad->swap(t);
+        if ((substeps >> bit) & 1) {
+          tb.noalias() = a * *Bd;
+          *Bd = tb + b;
+          t.noalias() = a * *Ad;
+          Ad->swap(t);
+        }
+      }
+      return;
+    }
     for (int s = 0; s < substeps; ++s) {
       if (Ad && s == 0) {
         single(x, u, h, xn, Ad, Bd);

@@ -18,7 +18,8 @@ naming the key and its bound. This is the one place the cost parameters are vali
   ``solver.max_iterations`` in [1, ``MAX_ITERATIONS``]; ``solver.tolerance`` >= 0;
   ``solver.predict_lag`` in [0, ``solver.horizon``]; ``solver.threads`` in [1, 64];
   ``solver.resolve_every`` >= 1 control step, a whole number of nodes, at most the
-  horizon; ``solver.method``, ``solver.warm_start``, ``solver.integrator`` from their lists;
+  horizon; ``solver.method``, ``solver.warm_start``, ``solver.integrator``,
+  ``solver.linearization`` from their lists;
 - ``task``: ``*weight*`` entries >= 0, ``*spread`` > 0, ``ground_filter`` > 0,
   ``speed`` > 0, ``torque_share`` in (0, 1], and ``brake_time``, ``offset``,
   ``walk_speed``, ``walk_gain``, ``gait_frequency`` >= 0.
@@ -35,6 +36,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from nocgym.controllers.ocp import LINEARIZATIONS
 
 COSTS = Path(__file__).resolve().parent.parent / "costs"
 
@@ -186,6 +189,9 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
     if "integrator" in s and s["integrator"] not in INTEGRATORS:
         raise ValueError(f"unknown integrator {s['integrator']!r} for 'solver.integrator'; "
                          f"choose from {INTEGRATORS}")
+    if "linearization" in s and s["linearization"] not in LINEARIZATIONS:
+        raise ValueError(f"'solver.linearization' must be one of {LINEARIZATIONS}, "
+                         f"got {s['linearization']!r}")
     for key in ("Q", "H"):
         if key in c:
             _weights(f"cost.{key}", c[key], definite=False)
@@ -266,6 +272,7 @@ class SolverSettings:
     warm_start: str
     predict_lag: float  # s
     threads: int
+    linearization: str = "substep"
 
 
 def solver_settings(
@@ -301,4 +308,5 @@ def solver_settings(
         warm_start=str(s["warm_start"]),
         predict_lag=float(s["predict_lag"]),
         threads=int(s.get("threads", 1)),
+        linearization=str(s.get("linearization", "substep")),
     )

@@ -45,6 +45,8 @@ class SolveRecord:
 
 # Observations with an entry beyond this magnitude are absurd: rejected like NaN.
 OBS_LIMIT = 1e6
+# m, rad, s and their rates: cost changes below this do not call for a new linearization
+PLAN_TOLERANCE = 1e-3
 
 
 class MPCPolicy:
@@ -111,6 +113,7 @@ class MPCPolicy:
             self.task.model, self.horizon, self.node_dt, st.integrator, st.substeps, self.method
         )
         self.ocp.set_threads(st.threads)
+        self.ocp.set_linearization(st.linearization)
         c = cfg["cost"]
         # A model with actuator states (the task's configure) has more states than the
         # cost file's lists: those states are not weighted.
@@ -355,14 +358,23 @@ def _rejection(obs: np.ndarray) -> str | None:
 
 
 def _same_plan(a: Plan, b: Plan) -> bool:
-    """Whether two plans set the same cost."""
+    """Whether two plans set the same cost, up to ``PLAN_TOLERANCE``: a GNMS update keeps
+    the preparation made for a plan that differs by less (as a real-time iteration keeps
+    its prepared problem while an estimate such as the ground height drifts), and
+    prepares again, a whole linearization, for one that differs by more."""
+
+    def close(u: Any, v: Any) -> bool:
+        u, v = np.asarray(u), np.asarray(v)
+        return u.shape == v.shape and bool(np.all(np.abs(u - v) <= PLAN_TOLERANCE))
+
     return (
-        np.array_equal(a.x_ref, b.x_ref)
-        and np.array_equal(a.u_ref, b.u_ref)
-        and np.array_equal(a.goal, b.goal)
+        close(a.x_ref, b.x_ref)
+        and close(a.u_ref, b.u_ref)
+        and close(a.goal, b.goal)
         and len(a.waypoints) == len(b.waypoints)
         and all(
-            w.time == v.time and np.array_equal(w.state, v.state)
+            close(w.time, v.time) and close(w.state, v.state)
+            and close(w.weight, v.weight) and w.spread == v.spread
             for w, v in zip(a.waypoints, b.waypoints, strict=True)
         )
     )

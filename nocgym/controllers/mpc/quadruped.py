@@ -110,19 +110,25 @@ class QuadrupedTask:
         self._steps = 0
         self._yaw: float | None = None
         self._ground: np.ndarray | None = None
-        self._anchor: np.ndarray | None = None  # reference x, y, yaw
+        # Reference x, y, yaw at the time of the latest observation: plans for a later
+        # time (GNMS prepares the next update's) advance it without moving it.
+        self._anchor: np.ndarray | None = None
+        self._t_obs = 0.0
+        self._command = np.zeros(3)
         # The measured state the action's PD bound is taken at: standing until measured.
         self._last_state = self.model_state_reference()
         self._last_state[2] = self.spec.standing_height
 
     def skip(self) -> None:
         """A control step without a (valid) measurement: only the clock advances."""
+        self._advance_anchor(self._steps * self.dt)
         self._steps += 1
 
     def state(self, obs: np.ndarray) -> tuple[np.ndarray, float]:
         s = self.slices
         t = self._steps * self.dt
         self._steps += 1
+        self._advance_anchor(t)
         x = state_of(
             obs[s["base_position"]],
             obs[s["base_quat"]],
@@ -169,17 +175,17 @@ class QuadrupedTask:
             # The reference leads the robot at the commanded velocity (from where it is).
             self._anchor[:2] = obs[s["base_position"]][:2]
             command = self._walk_command(obs[s["goal"]], c)
-        # The reference pose moves with the command (heading frame), from the anchor.
-        self._anchor = self._advance(self._anchor, command, self.dt)
+        self._command = command
+        # The reference pose moves with the command (heading frame), from the anchor at
+        # the observation's time to the plan's.
+        start = self._advance(self._anchor, command, t - self._t_obs)
+        poses = self._trajectory(start, command, dt, horizon + 1)
         refs = np.tile(x, (horizon + 1, 1))
-        pose = self._anchor.copy()
-        for k in range(horizon + 1):
-            refs[k, 0:2] = pose[0:2]
-            refs[k, 2] = z
-            refs[k, YAW] = wrap_angle(pose[2], self._yaw)
-            refs[k, NQ : NQ + 2] = command[:2]
-            refs[k, NQ + 5] = command[2]
-            pose = self._advance(pose, command, dt)
+        refs[:, 0:2] = poses[:, :2]
+        refs[:, 2] = z
+        refs[:, YAW] = wrap_angle(poses[:, 2], self._yaw)
+        refs[:, NQ : NQ + 2] = command[:2]
+        refs[:, NQ + 5] = command[2]
         u = self.nominal_input
         waypoints: list[Waypoint] = []
         if self.kind in ("trot", "walk_to"):
@@ -203,11 +209,27 @@ class QuadrupedTask:
         x[6:NQ] = self.pose
         return x
 
+    def _advance_anchor(self, t: float) -> None:
+        """Moves the reference anchor to the observation time ``t`` with the last command."""
+        if self._anchor is not None:
+            self._anchor = self._advance(self._anchor, self._command, t - self._t_obs)
+        self._t_obs = t
+
     @staticmethod
     def _advance(pose: np.ndarray, command: np.ndarray, dt: float) -> np.ndarray:
         c, s = math.cos(pose[2]), math.sin(pose[2])
         vx, vy, wz = command
         return pose + dt * np.array([c * vx - s * vy, s * vx + c * vy, wz])
+
+    @staticmethod
+    def _trajectory(pose: np.ndarray, command: np.ndarray, dt: float, n: int) -> np.ndarray:
+        """``n`` poses ``dt`` apart from ``pose``: ``_advance`` repeated, in one pass."""
+        vx, vy, wz = command
+        yaw = pose[2] + np.concatenate([[0.0], np.cumsum(np.full(n - 1, dt * wz))])
+        c, s = np.cos(yaw[:-1]), np.sin(yaw[:-1])
+        steps = dt * np.column_stack([c * vx - s * vy, s * vx + c * vy])
+        xy = pose[:2] + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+        return np.column_stack([xy, yaw])
 
     def _walk_command(self, goal: np.ndarray, c: dict[str, Any]) -> np.ndarray:
         """A heading-frame velocity and yaw rate toward the goal, within the limits."""
@@ -227,9 +249,12 @@ class QuadrupedTask:
     ) -> list[Waypoint]:
         """Apex costs of the swing pairs whose apex falls in (-0.1 s, span + 0.1 s)."""
         s = self.slices
-        sin, cos = obs[s["gait_clock"]] if "gait_clock" in s else self._own_clock(t, c)
-        phase = math.atan2(sin, cos)
         omega = 2 * math.pi * (c["gait_frequency"] or self._frequency)
+        if "gait_clock" in s:  # observed at the observation's time, moved on to the plan's
+            sin, cos = obs[s["gait_clock"]]
+            phase = math.atan2(sin, cos) + omega * (t - self._t_obs)
+        else:
+            phase = math.atan2(*self._own_clock(t, c))
         out = []
         for pair, apex in zip(PAIRS, APEX_PHASE, strict=True):
             lag = (apex - phase) % (2 * math.pi) / omega  # s until this pair's next apex
