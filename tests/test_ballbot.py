@@ -287,7 +287,22 @@ def test_reward_is_the_sum_of_its_terms():
         assert len(terms) == 5
         assert reward == pytest.approx(sum(terms.values()))
         assert terms["reward_alive"] == pytest.approx(env.dt)
-        assert all(v <= 0 for k, v in terms.items() if k != "reward_alive")
+        assert 0 < terms["reward_position"] <= env.dt  # bounded, paid for nearness
+        assert all(v <= 0 for k, v in terms.items() if k not in ("reward_alive", "reward_position"))
+
+
+def test_position_reward_falls_with_the_distance_to_the_goal():
+    """The bounded position term: full on the goal, about half at the success radius (the
+    fine term spent, the coarse one nearly whole), 0.1 x 1/2 two metres out."""
+    env = BallbotEnv(action_units="physical", task="balance")
+    env.reset(seed=0)
+    rates = []
+    for d in (0.0, env.goal_radius, 2.0):
+        env.unwrapped._qpos[0] = d  # the ball's x, the goal at the origin
+        rates.append(env._reward_terms(np.zeros(3))["reward_position"] / env.dt)
+    assert rates[0] == pytest.approx(1.0)
+    assert 0.5 < rates[1] < 0.6
+    assert rates[2] == pytest.approx(0.05, abs=0.01)
 
 
 def test_final_step_reports_the_episode():

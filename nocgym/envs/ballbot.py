@@ -23,6 +23,7 @@ from dm_control import mjcf
 from nocgym.envs.registration import Registration
 from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw, wrap_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
+from nocgym.sim.rewards import tolerance
 
 # -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
 BALL_RADIUS = 0.125  # m
@@ -58,6 +59,7 @@ CONTACT_SOLREF = (0.005, 1.0)  # s, stiff rubber-on-floor contact (0.03 mm sag)
 TASKS = ("balance", "goto", "joystick")
 DURATION = {"balance": 20.0, "goto": 10.0, "joystick": 30.0}  # s
 QUIET_END = 5.0  # s without pushes at the end of an episode, to get back to the goal
+POSITION_MARGIN = 2.0  # [m] distance at which the coarse position reward is 0.1
 
 
 def wheel_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -432,10 +434,15 @@ class BallbotEnv(RobotEnv):
     ## Rewards
     ``reward = reward_alive + reward_position + reward_yaw + reward_tilt + reward_effort``,
     each a rate per second of simulated time (multiplied by ``dt``): ``reward_alive =
-    alive_weight`` while upright, ``reward_position = -position_weight * |p - g|^2``
-    [m^2], ``reward_yaw = -yaw_weight * wrap(yaw - yaw_goal)^2``, ``reward_tilt =
-    -tilt_weight * tilt^2`` [rad^2] and ``reward_effort = -effort_weight *
-    sum((tau / 5 N m)^2)``, from the true state and the torques the motors delivered.
+    alive_weight`` while upright, ``reward_position = position_weight (tolerance(d, 0,
+    2 m) + tolerance(d, 0, goal_radius)) / 2`` for the distance ``d = |p - g|`` [m]
+    (``nocgym.sim.rewards.tolerance``: 1 on the goal, 0.1 one margin out; the first
+    term pulls from anywhere a goal can be, the second pays for the last centimetres, and
+    a robot that runs away from its goal to keep its balance loses both), ``reward_yaw =
+    -yaw_weight * wrap(yaw - yaw_goal)^2``, ``reward_tilt = -tilt_weight * tilt^2``
+    [rad^2] and ``reward_effort = -effort_weight * sum((tau / 5 N m)^2)``, from the true
+    state and the torques the motors delivered. An episode returns at most
+    ``(alive_weight + position_weight) duration``.
 
     ## Metrics (``info``)
     Every step: ``position_error`` [m] and ``yaw_error`` [rad] to the goal, ``tilt``
@@ -728,7 +735,9 @@ class BallbotEnv(RobotEnv):
         effort = (t1 * t1 + t2 * t2 + t3 * t3) / WHEEL_TORQUE_LIMIT**2
         return {
             "reward_alive": w["alive"] * dt if tilt <= FALL_TILT else 0.0,
-            "reward_position": -w["position"] * pos_err * pos_err * dt,
+            "reward_position": w["position"] * 0.5 * dt * (
+                tolerance(pos_err, 0.0, POSITION_MARGIN) + tolerance(pos_err, 0.0, self.goal_radius)
+            ),
             "reward_yaw": -w["yaw"] * yaw_err * yaw_err * dt,
             "reward_tilt": -w["tilt"] * tilt * tilt * dt,
             "reward_effort": -w["effort"] * effort * dt,
