@@ -8,10 +8,13 @@ place in the env (the published trot cost with the node spacing set to 4 ms): th
 policy runs the episode and every update is timed, for iLQR and for GNMS (one real-time
 iteration: the feedback phase, then the preparation phase for the next update).
 
-Reported per robot and method: the update time (median, p95; the solver's part and the
-policy's, which adds the cost set-up in Python), the rate, and the split of the solver
-time into rollout, sensitivities (linearization and cost quadratization), backward sweep
-and line search, as Fig. 3.8.
+Reported per robot, method and linearization (``substep``: the model's derivatives at
+every 1 ms substep, chained exactly; ``node``: once per node, carried over its substeps):
+the update time as a user gets it, the whole ``act`` call from observation to action
+(for GNMS including the preparation of the next update that follows the action), Python
+included, with its median and p95; the rate from it; the compiled solver's part; and
+the split of the solver time into rollout, sensitivities (linearization and cost
+quadratization), backward sweep and line search, as Fig. 3.8.
 
 The peer: crocoddyl's FDDP on its ANYmal walking example with about 125 nodes and 2
 threads, one iteration, run in its own virtual environment (``crocoddyl_peer``); ours:
@@ -35,6 +38,7 @@ import numpy as np
 
 import nocgym  # noqa: F401  (registers the envs)
 from nocgym.controllers.mpc import MPCPolicy
+from nocgym.controllers.ocp import LINEARIZATIONS
 from nocgym.io import write_json_atomic
 
 RESULTS = Path(__file__).parent / "results" / "nmpc_quadruped.json"
@@ -43,7 +47,7 @@ NODE_DT, SUBSTEPS, HORIZON = 0.004, 4, 0.5
 PHASES = ("rollout", "sensitivities", "backward", "line_search", "feedback")
 
 
-def settings(robot: str, method: str, substeps: int = SUBSTEPS) -> dict:
+def settings(robot: str, method: str, linearization: str, substeps: int = SUBSTEPS) -> dict:
     # Updates a whole number of nodes apart: HyQ every control step (4 ms), ANYmal
     # every 8 control steps of 2.5 ms (5 nodes).
     every = 1 if robot == "hyq" else 8
@@ -53,6 +57,7 @@ def settings(robot: str, method: str, substeps: int = SUBSTEPS) -> dict:
             "horizon": HORIZON,
             "dt": NODE_DT,
             "substeps": substeps,
+            "linearization": linearization,
             "resolve_every": every,
             "max_iterations": 1,
             "threads": 2,
@@ -60,31 +65,38 @@ def settings(robot: str, method: str, substeps: int = SUBSTEPS) -> dict:
     }
 
 
-def measure(robot: str, method: str, seconds: float, substeps: int = SUBSTEPS) -> dict:
-    """Runs the policy ``seconds`` of trotting in place and times every update."""
+def measure(robot: str, method: str, linearization: str, seconds: float) -> dict:
+    """Runs the policy ``seconds`` of trotting in place and times every update: the whole
+    ``act`` call from the observation to the action (and, for GNMS, the preparation of
+    the next update that follows it), Python included, and the compiled solver's part."""
     env = gym.make(ENVS[robot], action_mode="pd_ff", trot_command=(0, 0, 0), duration=seconds)
-    policy = MPCPolicy(env, cost=settings(robot, method, substeps))
+    policy = MPCPolicy(env, cost=settings(robot, method, linearization))
     obs, _ = env.reset(seed=0)
     policy.reset()
-    done = False
+    done, acts = False, []
     while not done:
-        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+        solves = len(policy.solves)
+        start = time.perf_counter()
+        action = policy.act(obs)
+        if len(policy.solves) > solves:
+            acts.append(time.perf_counter() - start)
+        obs, _, terminated, truncated, _ = env.step(action)
         done = terminated or truncated
     env.close()
-    solves = policy.solves[5:]  # past the first plans, when the warm start is settled
-    update = np.array([s.seconds for s in solves])
+    solves, acts = policy.solves[5:], np.array(acts[5:])  # past the first, cold plans
     phase = {p: np.array([s.phase.get(p, 0.0) for s in solves]) for p in PHASES}
     prep = np.array([s.phase.get("preparation", 0.0) for s in solves])
     solver = sum(phase.values()) + prep  # the compiled solver's own time per update
     row = {
         "robot": robot,
         "method": method,
+        "linearization": linearization,
         "nodes": policy.horizon,
-        "substeps": substeps,
+        "substeps": SUBSTEPS,
         "updates": len(solves),
+        "policy_update_ms": _stats(acts),
+        "rate_hz": round(1.0 / float(np.median(acts)), 1),
         "solver_ms": _stats(solver),
-        "policy_update_ms": _stats(update + prep),
-        "rate_hz": round(1.0 / float(np.median(solver)), 1),
         "split_ms": {p: round(1e3 * float(np.median(v)), 3) for p, v in phase.items()},
         "failed_solves": policy.failures,
     }
@@ -108,17 +120,20 @@ def main(quick: bool = False, peer: bool = True) -> bool:
     rows = []
     for robot in ENVS:
         for method in ("ilqr", "gnms"):
-            row = measure(robot, method, seconds)
-            rows.append(row)
-            print(
-                f"{robot:<7} {method:<5} solver {row['solver_ms']['median']} ms median "
-                f"({row['rate_hz']} Hz), split {row['split_ms']}"
-            )
+            for linearization in LINEARIZATIONS:
+                row = measure(robot, method, linearization, seconds)
+                rows.append(row)
+                print(
+                    f"{robot:<7} {method:<5} {linearization:<7} update "
+                    f"{row['policy_update_ms']['median']} ms median ({row['rate_hz']} Hz), "
+                    f"solver {row['solver_ms']['median']} ms, split {row['split_ms']}"
+                )
     out = {
         "settings": {
             "horizon_s": HORIZON,
             "node_dt_s": NODE_DT,
             "substeps": SUBSTEPS,
+            "linearizations": list(LINEARIZATIONS),
             "threads": 2,
             "iterations_per_update": 1,
             "problem": "the published trot cost, trotting in place in the env (nominal)",
@@ -131,7 +146,9 @@ def main(quick: bool = False, peer: bool = True) -> bool:
 
         start = time.perf_counter()
         croc = crocoddyl_one_iteration(nodes=125, threads=2, repeats=5 if quick else 20)
-        ours = {r["method"]: r for r in rows if r["robot"] == "anymal"}
+        ours = {
+            f"{r['method']}-{r['linearization']}": r for r in rows if r["robot"] == "anymal"
+        }
         fddp = croc["one_iteration_stats_s"]["median"] * 1e3
         out["peer"] = {
             "crocoddyl_fddp": croc,
