@@ -27,9 +27,12 @@ CONFIDENCE = 0.95
 TASK_ERRORS = ("tracking_rmse", "position_rms", "final_position_error", "worst_settle_error")
 
 
-def iqm(values: Iterable[float]) -> float:
-    """Interquartile mean: the mean of the middle 50 % of the values."""
-    v = np.asarray(list(values), dtype=float)
+def iqm(values: Iterable[float], axis: int | None = None) -> Any:
+    """Interquartile mean: the mean of the middle 50 % of the values (along ``axis``, for
+    the bootstrap's batches of resamples; a float without it)."""
+    v = np.asarray(values if isinstance(values, np.ndarray) else list(values), dtype=float)
+    if axis is not None:
+        return stats.trim_mean(v, 0.25, axis=axis)
     return float(stats.trim_mean(v, 0.25)) if v.size else math.nan
 
 
@@ -46,10 +49,12 @@ class Estimate:
         return {"value": self.value, "low": self.low, "high": self.high, "n": self.n}
 
 
-def estimate(
-    values: Iterable[float], statistic: Callable[[np.ndarray], float] = np.mean, seed: int = 0
-) -> Estimate:
-    """``statistic`` of ``values`` with a bootstrap CI (a point when it cannot vary)."""
+def estimate(values: Iterable[float], statistic: Callable = np.mean, seed: int = 0) -> Estimate:
+    """``statistic`` of ``values`` with a bootstrap CI (a point when it cannot vary).
+
+    ``statistic(x, axis=...)`` must reduce along ``axis`` (as ``np.mean`` and ``iqm`` do):
+    the bootstrap evaluates it on all resamples in one call.
+    """
     v = np.asarray(list(values), dtype=float)
     if v.size == 0:
         return Estimate(math.nan, math.nan, math.nan, 0)
@@ -61,7 +66,7 @@ def estimate(
             warnings.simplefilter("ignore")  # BCa warns on degenerate resamples; we fall back
             res = stats.bootstrap(
                 (v,),
-                lambda x, axis: np.apply_along_axis(statistic, axis, x),
+                lambda x, axis: statistic(x, axis=axis),
                 confidence_level=CONFIDENCE,
                 n_resamples=2000,
                 method=method,
