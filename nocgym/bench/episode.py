@@ -121,8 +121,11 @@ def run_episode(
 
     ``latency``: ``"none"`` applies each action at once; ``"measured"`` holds the previous
     command for the measured time of ``act`` (``RobotEnv.set_command_lag``); a number is
-    a fixed compute time [s]. A policy that raises, or returns an action the env refuses,
-    ends the episode as failed with the reason in ``error``.
+    a fixed compute time [s]. A policy with ``set_latency(latency)`` is told the mode
+    first; if it returns True, the policy charges its compute time itself (an
+    asynchronous MPC, whose plans take effect after their compute time) and no command
+    is held. A policy that raises, or returns an action the env refuses, ends the
+    episode as failed with the reason in ``error``.
     """
     unwrapped = env.unwrapped
     clock = time.perf_counter
@@ -141,6 +144,9 @@ def run_episode(
         error, failure = _reason(e), "env_error"
     else:
         try:
+            own = getattr(policy, "set_latency", None)
+            if callable(own) and own(latency):
+                measured, fixed = False, None  # the policy delays its own plans
             policy.reset(seed)
         except Exception as e:
             error, failure = _reason(e), "policy_error"

@@ -112,6 +112,12 @@ class ControllerPolicy:
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.controller.act(obs)
 
+    def set_latency(self, latency: str | float) -> bool:
+        """Passes the latency mode on; True if the controller charges its compute time
+        itself (an asynchronous MPC), so that the runner does not hold its commands."""
+        own = getattr(self.controller, "set_latency", None)
+        return bool(own(latency)) if callable(own) else False
+
     def stats(self) -> dict[str, Any]:
         """The controller's own statistics (an MPC's solve times), if it keeps any."""
         get = getattr(self.controller, "stats", None)
@@ -144,6 +150,10 @@ class EstimatedPolicy:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy.act(self.estimator.update(obs))
+
+    def set_latency(self, latency: str | float) -> bool:
+        own = getattr(self.policy, "set_latency", None)
+        return bool(own(latency)) if callable(own) else False
 
     def stats(self) -> dict[str, Any]:
         get = getattr(self.policy, "stats", None)

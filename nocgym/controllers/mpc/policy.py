@@ -8,12 +8,21 @@ and solves. At every control step it applies ``u = u_ff + K (x - x_ref)`` of the
 latest valid solution. A failed solve keeps the last valid law; without one, the LQR
 about the goal acts. It never returns NaN.
 
+``asynchronous=True`` is the thesis's architecture (Fig. 3.11) in simulated time: the
+solver runs beside the robot, a new plan takes effect only once its compute time has
+passed in the env (the measured time of the update under ``latency = "measured"``,
+scaled by ``compute_scale``; a fixed time under a numeric latency; none under
+``"none"``), and the tracking law of the latest plan in effect acts at every control step
+in between. The solver starts again as soon as it is free, from the observation of that
+moment, so updates may take many control steps.
+
 Observations are checked first (see ``MPCPolicy``): a wrong shape is a ValueError; a
 non-finite or absurd one is never fed to the estimator or the solver.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,12 +50,15 @@ class SolveRecord:
     states: np.ndarray | None = None
     gains: np.ndarray | None = None
     phase: dict[str, float] = field(default_factory=dict)
+    delay: float = 0.0  # s of env time before the plan took effect (asynchronous mode)
 
 
 # Observations with an entry beyond this magnitude are absurd: rejected like NaN.
 OBS_LIMIT = 1e6
 # m, rad, s and their rates: cost changes below this do not call for a new linearization
 PLAN_TOLERANCE = 1e-3
+# s: a plan whose compute time ends this close after a control step is in effect at it
+TIME_EPSILON = 1e-9
 
 
 class MPCPolicy:
@@ -60,6 +72,14 @@ class MPCPolicy:
     real-time iteration per update, its preparation phase right after the action is
     computed). ``record`` keeps every plan (for plots). ``reset()`` between episodes;
     ``act(obs)`` returns the env action; ``stats()`` summarizes the solve times.
+
+    ``asynchronous`` runs the solver beside the env (see the module docstring): the
+    benchmark runner calls ``set_latency(latency)`` with the suite's latency mode, and
+    the policy then charges its own compute time as plan delay instead of the runner
+    holding its commands (which can only hold them up to one control step).
+    ``compute_scale`` multiplies the measured update times, to model a CPU that much
+    slower (> 1) or faster (< 1) than this one. In this mode GNMS prepares and feeds back
+    in one update (its preparation cannot run ahead of a start time not yet known).
 
     Observations: ``act`` refuses one whose shape is not the env's observation shape
     (ValueError with both shapes). An observation with a NaN or inf entry, an entry
@@ -90,7 +110,17 @@ class MPCPolicy:
         cost: str | Path | dict[str, Any] | None = None,
         method: str | None = None,
         record: bool = False,
+        asynchronous: bool = False,
+        compute_scale: float = 1.0,
     ) -> None:
+        if not isinstance(asynchronous, bool):
+            raise ValueError(f"asynchronous must be True or False, got {asynchronous!r}")
+        if not (isinstance(compute_scale, int | float) and 1e-3 <= compute_scale <= 1e3):
+            raise ValueError(
+                f"compute_scale must be a number in [0.001, 1000], got {compute_scale!r}"
+            )
+        self.asynchronous, self.compute_scale = asynchronous, float(compute_scale)
+        self.latency: str | float = "none"
         if isinstance(env, str):  # an env id: its spec sheet and layout are the same
             env = gym.make(env)
         base = env.unwrapped
@@ -155,10 +185,35 @@ class MPCPolicy:
         self._fallback_gain: np.ndarray | None = None
         self._plan: Plan | None = None
         self._prepared: Plan | None = None
+        # asynchronous mode: a plan still being computed, as (solution, its start time on
+        # the task's clock, the env time at which it takes effect)
+        self._pending: tuple[Solution, float, float] | None = None
+        self._busy_until = -np.inf  # env time at which the solver is free again
+        self._started = -(10**9)  # control step of the latest update's start
+
+    def set_latency(self, latency: str | float) -> bool:
+        """The runner's latency mode (``"none"``, ``"measured"`` or seconds per update).
+
+        Returns True when the policy charges its compute time itself (asynchronous mode),
+        so that the runner does not also hold its commands.
+        """
+        if not (
+            latency in ("none", "measured")
+            or (isinstance(latency, int | float) and math.isfinite(latency) and latency >= 0)
+        ):
+            raise ValueError(f"latency must be 'none', 'measured' or seconds >= 0, got {latency!r}")
+        self.latency = latency
+        return self.asynchronous
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = self._observation(obs)
-        due = self._steps % self.resolve_every == 0
+        if self.asynchronous:  # on the env's clock: control steps since reset
+            now = self._steps * self.control_dt
+            self._receive(now)
+            free = now >= self._busy_until - TIME_EPSILON
+            due = free and self._steps - self._started >= self.resolve_every
+        else:
+            due = self._steps % self.resolve_every == 0
         why = _rejection(obs)
         if why is None:
             x, t = self.task.state(obs)
@@ -171,14 +226,19 @@ class MPCPolicy:
         self._seen = True
         self._last_valid = x
         self.last_state, self.last_time = x, t
-        solved = due or self.task.replan(obs)
+        # A busy solver does not ask the task, so that a replanning event waits for it.
+        solved = due or ((not self.asynchronous or free) and self.task.replan(obs))
         if solved:
             self._update(obs, x, t)
+            if self.asynchronous:
+                self._started = self._steps
+                self._receive(now)  # in effect at once when it costs no env time
         self._steps += 1
         u = self._control(x, t)
         self.task.command(u)
         action = self.task.action(u, self._planned_state(t))
-        if solved and self.method == "gnms" and self.solution is not None and not self._restart:
+        if (solved and self.method == "gnms" and self.solution is not None
+                and not self._restart and not self.asynchronous):
             # Preparation phase of the next real-time iteration, off the critical path:
             # linearize about the shifted plan with the cost of the next update.
             try:
@@ -201,6 +261,20 @@ class MPCPolicy:
         if a.shape != self.obs_shape:
             raise ValueError(f"obs: expected shape {self.obs_shape}, got {a.shape}")
         return a
+
+    def _receive(self, t: float) -> None:
+        """Asynchronous mode: the pending plan takes effect once its compute time is over."""
+        if self._pending is not None and t >= self._pending[2] - TIME_EPSILON:
+            self.solution, self._t_solve, _ = self._pending
+            self._pending = None
+
+    def _compute_delay(self, seconds: float) -> float:
+        """Env time an update of ``seconds`` (wall clock) takes under the latency mode."""
+        if self.latency == "none":
+            return 0.0
+        if self.latency == "measured":
+            return seconds * self.compute_scale
+        return float(self.latency)
 
     def _reject(self, why: str, due: bool) -> np.ndarray:
         """The action at a rejected observation (see the class docstring)."""
@@ -242,14 +316,16 @@ class MPCPolicy:
             stale = self._prepared is None or not _same_plan(plan, self._prepared)
             restart, self._restart = self._restart, False
             fresh = self.solution is None or self.warm_start == "lqr" or plan.new_goal
+            elapsed = round((t - self._t_solve) / self.node_dt)  # nodes since the last plan
+            if self.asynchronous and not fresh:  # an update may outlast the whole horizon
+                fresh = not 0 <= elapsed < self.horizon
             if restart and not fresh:  # the last valid plan, moved to now, if it covers now
-                elapsed = round((t - self._t_solve) / self.node_dt)
                 fresh = not 0 <= elapsed < self.horizon
                 if not fresh:
                     last = self.solution
                     self.ocp.set_policy(last.states, last.inputs, last.gains)
                     self.ocp.shift(elapsed)
-            if self.method != "gnms" or stale or restart:
+            if self.method != "gnms" or stale or restart or self.asynchronous:
                 self._apply_cost(plan)
             x0 = (
                 x
@@ -261,6 +337,10 @@ class MPCPolicy:
             elif fresh:
                 self.ocp.initialize_lqr(x0, plan.goal_input, self.Q_lqr, self.R)
             elif restart:
+                if self.method == "gnms":
+                    self.ocp.prepare()
+            elif self.asynchronous:  # from the latest plan, moved on to this update's start
+                self.ocp.shift(elapsed)
                 if self.method == "gnms":
                     self.ocp.prepare()
             elif self.method != "gnms":
@@ -276,16 +356,22 @@ class MPCPolicy:
                 self.node_dt,
                 {"status": f"error: {e}", "iterations": 0, "cost": np.nan},
             )
-        ok = sol.ok
-        if ok:
+        ok, seconds = sol.ok, time.perf_counter() - start
+        delay = self._compute_delay(seconds) if self.asynchronous else 0.0
+        now = self._steps * self.control_dt  # the env's clock (asynchronous bookkeeping)
+        if ok and self.asynchronous:
+            self._pending = (sol, t, now + delay)
+        elif ok:
             self.solution, self._t_solve = sol, t
         else:
             self.failures += 1
             self._restart = True  # the solver state is unusable: restart from the last plan
+        if self.asynchronous:
+            self._busy_until = now + delay  # a failed update took its time too
         self.solves.append(
             SolveRecord(
                 t=t,
-                seconds=time.perf_counter() - start,
+                seconds=seconds,
                 iterations=int(sol.info.get("iterations", 0)),
                 cost=float(sol.info.get("cost", np.nan)),
                 ok=ok,
@@ -294,6 +380,7 @@ class MPCPolicy:
                 states=sol.states.copy() if self.record and ok else None,
                 gains=sol.gains.copy() if self.record and ok else None,
                 phase={k: float(v) for k, v in sol.info.get("time", {}).items()},
+                delay=delay,
             )
         )
 
@@ -333,6 +420,7 @@ class MPCPolicy:
         """Solve-time statistics of the episode so far."""
         secs = np.array([s.seconds for s in self.solves]) if self.solves else np.zeros(0)
         its = np.array([s.iterations for s in self.solves]) if self.solves else np.zeros(0)
+        delays = np.array([s.delay for s in self.solves]) if self.solves else np.zeros(0)
         pct = (lambda q: float(np.percentile(secs, q))) if secs.size else (lambda q: float("nan"))
         return {
             "solves": len(self.solves),
@@ -345,6 +433,11 @@ class MPCPolicy:
             "iterations_mean": float(its.mean()) if its.size else float("nan"),
             "method": self.method,
             "horizon": self.horizon * self.node_dt,
+            "mode": "asynchronous" if self.asynchronous else "synchronous",
+            "latency": self.latency,
+            "compute_scale": self.compute_scale,
+            "plan_delay_mean": float(delays.mean()) if delays.size else float("nan"),
+            "plan_delay_max": float(delays.max()) if delays.size else float("nan"),
         }
 
 
