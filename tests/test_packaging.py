@@ -13,9 +13,12 @@ import importlib
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tarfile
+import tempfile
+import threading
 import zipfile
 from pathlib import Path
 
@@ -118,34 +121,115 @@ def source_copy(dest: Path) -> Path:
     return dest
 
 
+class BackgroundBuild:
+    """The packaging test's slow part (sdist, isolated wheel build, fresh venv install),
+    started when the test is collected and run beside the rest of the suite.
+
+    The suite is mostly serial, so one core is idle most of the time; the compile takes
+    that core (at a lower priority) instead of minutes of its own at the end. The
+    test runs last and waits for the result.
+    """
+
+    def __init__(self) -> None:
+        self.tmp = Path(tempfile.mkdtemp(prefix="nocgym-packaging-"))
+        self.env = {k: v for k, v in os.environ.items() if k not in ("NOCGYM_NATIVE", "PYTHONPATH")}
+        self._result: dict | None = None
+        self._error: BaseException | None = None
+        self._children: list[subprocess.Popen] = []
+        self._thread = threading.Thread(target=self._run, name="packaging-build", daemon=True)
+        self._thread.start()
+
+    def _call(self, cmd: list[str], **kwargs) -> subprocess.CompletedProcess:
+        child = subprocess.Popen(
+            ["nice", "-n", "10", *cmd], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+            text=True, env=self.env, **kwargs,
+        )
+        self._children.append(child)
+        out, _ = child.communicate()
+        return subprocess.CompletedProcess(cmd, child.returncode, out)
+
+    def _run(self) -> None:
+        try:
+            self._result = self._build()
+        except BaseException as error:  # re-raised in the test, skips included
+            self._error = error
+
+    def _build(self) -> dict:
+        tmp, dist = self.tmp, self.tmp / "dist"
+        data = data_files()
+        src = source_copy(tmp / "src")
+        # The sdist, as `python -m build` makes it first.
+        code = (
+            "import sys; "
+            "from setuptools import build_meta as b; print(b.build_sdist(sys.argv[1]))"
+        )
+        made = self._call([sys.executable, "-c", code, str(dist)], cwd=src)
+        if made.returncode:
+            raise AssertionError(f"the sdist did not build:\n{made.stdout[-4000:]}")
+        sdist = dist / made.stdout.strip().splitlines()[-1]
+        # The wheel from the sdist, its build requirements in an isolated env (pip's default).
+        build = self._call(
+            [sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w", str(dist), str(sdist)],
+            cwd=tmp,
+        )
+        if build.returncode:
+            raise AssertionError(f"the wheel did not build:\n{build.stdout[-6000:]}")
+        (wheel,) = dist.glob("nocgym-*.whl")
+        # A fresh venv, the wheel and its pinned dependencies (from pip's cache where it has them).
+        venv = tmp / "venv"
+        subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+        python = str(venv / "bin" / "python")
+        pip = [sys.executable, "-m", "pip", "--python", python, "install", "-q"]
+        install = self._call([*pip, "-c", str(ROOT / "constraints.txt"), str(wheel)])
+        if install.returncode:
+            raise AssertionError(f"the wheel did not install:\n{install.stdout[-3000:]}")
+        return {"data": data, "sdist": sdist, "build_log": build.stdout, "wheel": wheel,
+                "venv": venv, "python": python}
+
+    def result(self) -> dict:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        assert self._result is not None
+        return self._result
+
+    def close(self) -> None:
+        for child in self._children:
+            if child.poll() is None:
+                child.kill()
+        self._thread.join(timeout=10)
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+BUILD: BackgroundBuild | None = None
+
+
+def start_background_build() -> None:
+    """Called by conftest.py once the packaging test is collected."""
+    global BUILD
+    if BUILD is None:
+        BUILD = BackgroundBuild()
+
+
+def stop_background_build() -> None:
+    global BUILD
+    if BUILD is not None:
+        BUILD.close()
+        BUILD = None
+
+
 @pytest.mark.packaging
 def test_the_wheel_builds_in_isolation_installs_and_runs_outside_the_tree(tmp_path):
-    data = data_files()
-    src = source_copy(tmp_path / "src")
-    dist = tmp_path / "dist"
-    env = {k: v for k, v in os.environ.items() if k not in ("NOCGYM_NATIVE", "PYTHONPATH")}
-    # The sdist, as `python -m build` makes it first.
-    sdist = run_python(
-        "import sys; from setuptools import build_meta as b; print(b.build_sdist(sys.argv[1]))",
-        str(dist),
-        cwd=src,
-        env=env,
-    )
-    sdist = dist / sdist.strip().splitlines()[-1]
+    start_background_build()  # normally already running since collection
+    assert BUILD is not None
+    built = BUILD.result()
+    data, sdist, wheel, env = built["data"], built["sdist"], built["wheel"], BUILD.env
     with tarfile.open(sdist) as tar:
         names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
     for need in ["LICENSE", "setup.py", "pyproject.toml", "nocgym/py.typed",
                  "nocgym/sim/_hardware.cpp", "nocgym/controllers/cpp/quadruped.cpp", *data]:
         assert need in names, f"{need} is not in the sdist"
-    # The wheel from the sdist, its build requirements in an isolated env (pip's default).
-    build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w", str(dist), str(sdist)],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-        check=False,
-    )
-    assert build.returncode == 0, build.stdout[-6000:]
-    assert "pip-build-env" in build.stdout  # built here, in an isolated build env
-    (wheel,) = dist.glob("nocgym-*.whl")
+    assert "pip-build-env" in built["build_log"]  # built here, in an isolated build env
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
         meta = z.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
@@ -167,16 +251,7 @@ def test_the_wheel_builds_in_isolation_installs_and_runs_outside_the_tree(tmp_pa
             ).stdout
             assert "ret" in asm and "%ymm" not in asm, f"{so.name} is not portable"
 
-    # A fresh venv, the wheel and its pinned dependencies (from pip's cache where it has them).
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-    python = str(venv / "bin" / "python")
-    pip = [sys.executable, "-m", "pip", "--python", python, "install", "-q"]
-    out = subprocess.run(
-        [*pip, "-c", str(ROOT / "constraints.txt"), str(wheel)],
-        capture_output=True, text=True, env=env, check=False,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
+    venv, python = built["venv"], built["python"]
     work = tmp_path / "elsewhere"
     work.mkdir()
     code = """
