@@ -75,6 +75,14 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
     assert set(board.envs).union(*parts) == tagged  # together, every leaderboard env
     assert sum(map(len, [board.envs, *parts])) == len(tagged)  # each in one suite
     assert load_suite("leaderboard-mpc").policies[0].kind == "class"
+    # MPC with its compute time charged: asynchronous, measured, on every env with a model
+    for name in ("leaderboard-mpc-async", "leaderboard-quadruped-mpc"):
+        suite = load_suite(name)
+        assert suite.latencies == ("measured",) and len(suite.seeds) >= 10, name
+        assert all(p.kwargs.get("asynchronous") is True for p in suite.policies), name
+    assert {p.kwargs["method"] for p in load_suite("leaderboard-mpc-async").policies} == {
+        "ilqr", "gnms"}
+    assert set(load_suite("leaderboard-quadruped-mpc").envs) == set(parts[0])
 
 
 def _refused_before_any_episode(suite_table, tmp_path, message):
