@@ -20,13 +20,42 @@ def actions(env, policy, steps):
     return np.array(out)
 
 
-@pytest.mark.parametrize("env_id", ["nocgym/Joint-v0", "nocgym/Hexrotor-Hover-v0"])
-def test_without_compute_time_asynchronous_is_the_synchronous_policy(env_id):
+@pytest.mark.parametrize(
+    ("env_id", "method"),
+    [("nocgym/Joint-v0", "ilqr"), ("nocgym/Hexrotor-Hover-v0", "ilqr"),
+     ("nocgym/Hexrotor-Hover-v0", "gnms")],
+)
+def test_without_compute_time_asynchronous_is_the_synchronous_policy(env_id, method):
     env = gym.make(env_id)
-    sync = actions(env, MPCPolicy(env), 150)
-    policy = MPCPolicy(env, asynchronous=True)
+    sync = actions(env, MPCPolicy(env, method=method), 150)
+    policy = MPCPolicy(env, method=method, asynchronous=True)
     assert policy.set_latency("none") is True  # it charges its own compute time
     assert np.array_equal(actions(env, policy, 150), sync)
+
+
+def test_asynchronous_gnms_acts_after_its_feedback_phase_and_prepares_in_between():
+    env = gym.make("nocgym/Hexrotor-Hover-v0")  # 10 ms control steps
+    policy = MPCPolicy(env, method="gnms", asynchronous=True)
+    policy.set_latency("measured")
+    obs, _ = env.reset(seed=0)
+    policy.reset(0)
+    for _ in range(60):
+        obs, *_ = env.step(policy.act(obs))
+    solves = policy.solves[3:]  # after the first cycles have measured the preparation
+    # A plan's delay is its feedback phase (with a re-preparation when one overran)...
+    assert all(s.delay == pytest.approx(s.seconds) for s in solves)
+    prepared = [s for s in solves if "preparation" in s.phase]
+    assert len(prepared) >= len(solves) - 1
+    # the feedback phase is the short one: the point of the real-time iteration
+    assert np.median([s.delay for s in solves]) < np.median(
+        [s.phase["preparation"] for s in prepared])
+    # ...and the updates start at the times their preparations were made for: whole
+    # control steps apart, at least the plan delay plus the preparation.
+    starts = np.array([s.t for s in solves])
+    gaps = np.diff(starts)
+    assert np.allclose(gaps / env.unwrapped.dt, np.round(gaps / env.unwrapped.dt))
+    assert all(g >= s.delay for g, s in zip(gaps, solves, strict=False))
+    assert np.isfinite(policy.act(obs)).all()
 
 
 def test_a_plan_takes_effect_only_after_its_compute_time():

@@ -78,8 +78,12 @@ class MPCPolicy:
     the policy then charges its own compute time as plan delay instead of the runner
     holding its commands (which can only hold them up to one control step).
     ``compute_scale`` multiplies the measured update times, to model a CPU that much
-    slower (> 1) or faster (< 1) than this one. In this mode GNMS prepares and feeds back
-    in one update (its preparation cannot run ahead of a start time not yet known).
+    slower (> 1) or faster (< 1) than this one. GNMS keeps its two phases: a plan takes
+    effect after its feedback phase, and the preparation of the next real-time iteration
+    runs while that plan acts. The next update starts at the time the preparation was
+    made for (the last cycle's compute time with a 10 % margin, in whole updates), the
+    solver idling until then; if the preparation overruns it, the next update starts
+    when the solver is free and prepares again.
 
     Observations: ``act`` refuses one whose shape is not the env's observation shape
     (ValueError with both shapes). An observation with a NaN or inf entry, an entry
@@ -189,6 +193,9 @@ class MPCPolicy:
         # the task's clock, the env time at which it takes effect)
         self._pending: tuple[Solution, float, float] | None = None
         self._busy_until = -np.inf  # env time at which the solver is free again
+        self._next_start = -np.inf  # GNMS: env time its preparation was made for
+        self._prep_delay = 0.0  # GNMS: env time of the latest preparation
+        self._ocp_time = 0.0  # task time at which the solver's trajectory starts
         self._started = -(10**9)  # control step of the latest update's start
 
     def set_latency(self, latency: str | float) -> bool:
@@ -210,7 +217,7 @@ class MPCPolicy:
         if self.asynchronous:  # on the env's clock: control steps since reset
             now = self._steps * self.control_dt
             self._receive(now)
-            free = now >= self._busy_until - TIME_EPSILON
+            free = now >= max(self._busy_until, self._next_start) - TIME_EPSILON
             due = free and self._steps - self._started >= self.resolve_every
         else:
             due = self._steps % self.resolve_every == 0
@@ -237,20 +244,44 @@ class MPCPolicy:
         u = self._control(x, t)
         self.task.command(u)
         action = self.task.action(u, self._planned_state(t))
-        if (solved and self.method == "gnms" and self.solution is not None
-                and not self._restart and not self.asynchronous):
-            # Preparation phase of the next real-time iteration, off the critical path:
-            # linearize about the shifted plan with the cost of the next update.
-            try:
-                self.ocp.shift(self.shift_nodes)
-                t_next = t + self.shift_nodes * self.node_dt
-                plan = self.task.plan(obs, t_next, self.horizon, self.node_dt, self.config)
-                self._apply_cost(plan)
-                self.solves[-1].phase["preparation"] = self.ocp.prepare()
-                self._prepared = plan
-            except (RuntimeError, ValueError):  # the next update prepares again or falls back
-                self._prepared = None
+        planned = self.solution is not None or self._pending is not None
+        if solved and self.method == "gnms" and planned and not self._restart:
+            if self.asynchronous:
+                self._prepare_ahead(obs, t, now)
+            else:
+                self._prepare(obs, t, self.shift_nodes)
         return self._scaling.to_env(action)
+
+    def _prepare(self, obs: np.ndarray, t: float, nodes: int) -> float:
+        """GNMS preparation phase of the real-time iteration ``nodes`` ahead of ``t``, off
+        the critical path: linearize about the shifted plan with the cost of that update.
+        Returns its wall-clock time."""
+        start = time.perf_counter()
+        try:
+            self.ocp.shift(nodes)
+            self._ocp_time = t_next = t + nodes * self.node_dt
+            plan = self.task.plan(obs, t_next, self.horizon, self.node_dt, self.config)
+            self._apply_cost(plan)
+            self.solves[-1].phase["preparation"] = self.ocp.prepare()
+            self._prepared = plan
+        except (RuntimeError, ValueError):  # the next update prepares again or falls back
+            self._prepared = None
+        return time.perf_counter() - start
+
+    def _prepare_ahead(self, obs: np.ndarray, t: float, now: float) -> None:
+        """Asynchronous GNMS: prepares the update expected after this cycle's compute time."""
+        unit = self.resolve_every * self.control_dt  # whole nodes and whole control steps
+        guess = self.solves[-1].delay + self._prep_delay
+        if self.latency == "measured":
+            guess *= 1.1  # compute times vary: a margin, so that the preparation is in time
+        ahead = max(1, math.ceil(guess / unit - 1e-9)) * unit
+        seconds = self._prepare(obs, t, round(ahead / self.node_dt))
+        self._prep_delay = seconds * self.compute_scale if self.latency == "measured" else 0.0
+        self._busy_until = now + self.solves[-1].delay + self._prep_delay
+        if self._busy_until <= now + ahead + TIME_EPSILON:
+            self._next_start = now + ahead
+        else:  # overran: the next update starts when the solver is free, and prepares again
+            self._next_start, self._prepared = -np.inf, None
 
     # -- internals --------------------------------------------------------------------
     def _observation(self, obs: Any) -> np.ndarray:
@@ -317,15 +348,16 @@ class MPCPolicy:
             restart, self._restart = self._restart, False
             fresh = self.solution is None or self.warm_start == "lqr" or plan.new_goal
             elapsed = round((t - self._t_solve) / self.node_dt)  # nodes since the last plan
+            behind = round((t - self._ocp_time) / self.node_dt)  # the solver's trajectory
             if self.asynchronous and not fresh:  # an update may outlast the whole horizon
-                fresh = not 0 <= elapsed < self.horizon
+                fresh = not 0 <= behind < self.horizon
             if restart and not fresh:  # the last valid plan, moved to now, if it covers now
                 fresh = not 0 <= elapsed < self.horizon
                 if not fresh:
                     last = self.solution
                     self.ocp.set_policy(last.states, last.inputs, last.gains)
                     self.ocp.shift(elapsed)
-            if self.method != "gnms" or stale or restart or self.asynchronous:
+            if self.method != "gnms" or stale or restart:
                 self._apply_cost(plan)
             x0 = (
                 x
@@ -339,8 +371,8 @@ class MPCPolicy:
             elif restart:
                 if self.method == "gnms":
                     self.ocp.prepare()
-            elif self.asynchronous:  # from the latest plan, moved on to this update's start
-                self.ocp.shift(elapsed)
+            elif self.asynchronous and (self.method != "gnms" or stale):
+                self.ocp.shift(behind)  # the latest trajectory, moved on to this start
                 if self.method == "gnms":
                     self.ocp.prepare()
             elif self.method != "gnms":
@@ -357,6 +389,7 @@ class MPCPolicy:
                 {"status": f"error: {e}", "iterations": 0, "cost": np.nan},
             )
         ok, seconds = sol.ok, time.perf_counter() - start
+        self._ocp_time = t
         delay = self._compute_delay(seconds) if self.asynchronous else 0.0
         now = self._steps * self.control_dt  # the env's clock (asynchronous bookkeeping)
         if ok and self.asynchronous:
