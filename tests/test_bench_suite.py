@@ -80,8 +80,8 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
         suite = load_suite(name)
         assert suite.latencies == ("measured",) and len(suite.seeds) >= 10, name
         assert all(p.kwargs.get("asynchronous") is True for p in suite.policies), name
-    assert {p.kwargs["method"] for p in load_suite("leaderboard-mpc-async").policies} == {
-        "ilqr", "gnms"}
+    for name in ("leaderboard-mpc-async", "leaderboard-quadruped-mpc"):
+        assert {p.kwargs["method"] for p in load_suite(name).policies} == {"ilqr", "gnms"}
     assert set(load_suite("leaderboard-quadruped-mpc").envs) == set(parts[0])
 
 
