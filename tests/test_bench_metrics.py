@@ -97,3 +97,20 @@ def test_a_solver_s_own_statistics_reach_its_row():
         "solve_p95_s": 5e-3,
         "failures": 3,
     }
+
+
+def test_an_asynchronous_solver_s_plan_delays_reach_its_row_and_its_note():
+    from nocgym.bench.leaderboard import _policy_note
+
+    recs = [record("mpc-async", s, 1.0, True) for s in range(3)]
+    for i, r in enumerate(recs):
+        r["measured"]["policy_stats"] = {
+            "method": "gnms", "solve_time_median": 1e-3, "solve_time_p95": 2e-3, "failures": 0,
+            "mode": "asynchronous", "plan_delay_mean": 1e-3 * (i + 1), "plan_delay_max": 0.01 * i,
+        }
+    (row,) = aggregate(recs)
+    assert row.solver["mode"] == "asynchronous"
+    assert row.solver["plan_delay_median_s"] == pytest.approx(2e-3)
+    assert row.solver["plan_delay_max_s"] == pytest.approx(0.02)
+    assert "plans in effect 2.00 ms after their start" in _policy_note(row, None)
+    assert "at most 20.0 ms" in _policy_note(row, None)

@@ -75,6 +75,12 @@ def _policy_note(row: Row, reference: Row | None) -> str:
             f"{1e3 * solver['solve_median_s']:.2f} ms, p95 {1e3 * (solver['solve_p95_s'] or 0):.2f}"
             f" ms, {solver['failures']} failed solves"
         )
+    if solver.get("mode") == "asynchronous" and solver.get("plan_delay_median_s") is not None:
+        worst = 1e3 * (solver["plan_delay_max_s"] or 0.0)
+        parts.append(
+            f"asynchronous: plans in effect {1e3 * solver['plan_delay_median_s']:.2f} ms after "
+            f"their start (median of episode means), at most {worst:.1f} ms"
+        )
     if ident.get("estimator"):
         parts.append(f"estimator {ident['estimator']}")
     if row.errors:

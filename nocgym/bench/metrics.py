@@ -147,12 +147,20 @@ def _solver(records: list[dict[str, Any]]) -> dict[str, Any]:
         v = [x for x in v if math.isfinite(x)]
         return float(np.median(v)) if v else None
 
-    return {
+    out = {
         "method": stats[0].get("method"),
         "solve_median_s": median("solve_time_median"),
         "solve_p95_s": median("solve_time_p95"),
         "failures": sum(int(x.get("failures") or 0) for x in stats),
     }
+    if stats[0].get("mode") == "asynchronous":  # plans took effect after their compute time
+        worst = [x["plan_delay_max"] for x in stats if isinstance(x.get("plan_delay_max"), float)]
+        out |= {
+            "mode": "asynchronous",
+            "plan_delay_median_s": median("plan_delay_mean"),
+            "plan_delay_max_s": max((w for w in worst if math.isfinite(w)), default=None),
+        }
+    return out
 
 
 def task_error_name(records: list[dict[str, Any]]) -> str | None:
