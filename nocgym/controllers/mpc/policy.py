@@ -76,7 +76,9 @@ class MPCPolicy:
     ``asynchronous`` runs the solver beside the env (see the module docstring): the
     benchmark runner calls ``set_latency(latency)`` with the suite's latency mode, and
     the policy then charges its own compute time as plan delay instead of the runner
-    holding its commands (which can only hold them up to one control step).
+    holding its commands (which can only hold them up to one control step). In a loop of
+    your own, call ``set_latency("measured")`` after construction: the default ``"none"``
+    charges no compute time, which makes the asynchronous policy act as the synchronous one.
     ``compute_scale`` multiplies the measured update times, to model a CPU that much
     slower (> 1) or faster (< 1) than this one. GNMS keeps its two phases: a plan takes
     effect after its feedback phase, and the preparation of the next real-time iteration
