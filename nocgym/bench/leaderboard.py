@@ -194,11 +194,13 @@ def _rankings(summary: list[dict[str, Any]]) -> list[tuple[str, str]]:
 
 
 def _absent(rows: list[Row]) -> dict[str, dict[str, str]]:
-    """Per env, the policies that have rows on other envs but not on this one."""
-    kinds = {r.policy: r.identity.get("kind", "") for r in rows}
+    """Per env, the policies that have rows on other envs but not on this one (by name: a
+    row with env options, ``mpc [action_mode=pd_ff]``, is policy ``mpc`` there)."""
+    name = lambda r: r.identity.get("name") or r.policy  # noqa: E731
+    kinds = {name(r): r.identity.get("kind", "") for r in rows}
     present: dict[str, set[str]] = defaultdict(set)
     for r in rows:
-        present[r.env_id].add(r.policy)
+        present[r.env_id].add(name(r))
     return {
         env: {p: kinds[p] for p in sorted(set(kinds) - names)}
         for env, names in present.items()
