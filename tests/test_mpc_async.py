@@ -116,7 +116,8 @@ def test_synchronous_policies_keep_the_runners_command_lag():
     ("kwargs", "message"),
     [({"asynchronous": 1}, "asynchronous must be True or False"),
      ({"compute_scale": 0.0}, "compute_scale must be"),
-     ({"compute_scale": float("nan")}, "compute_scale must be")],
+     ({"compute_scale": float("nan")}, "compute_scale must be"),
+     ({"compute_scale": True}, "compute_scale must be")],
 )
 def test_bad_asynchronous_options_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -121,7 +121,8 @@ class MPCPolicy:
     ) -> None:
         if not isinstance(asynchronous, bool):
             raise ValueError(f"asynchronous must be True or False, got {asynchronous!r}")
-        if not (isinstance(compute_scale, int | float) and 1e-3 <= compute_scale <= 1e3):
+        number = isinstance(compute_scale, int | float) and not isinstance(compute_scale, bool)
+        if not (number and 1e-3 <= compute_scale <= 1e3):
             raise ValueError(
                 f"compute_scale must be a number in [0.001, 1000], got {compute_scale!r}"
             )
