@@ -22,7 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from nocgym.bench.policy import Policy
+from nocgym.bench.policy import Policy, tell_latency
 from nocgym.bench.records import SCHEMA
 from nocgym.bench.suite import Task
 
@@ -144,8 +144,7 @@ def run_episode(
         error, failure = _reason(e), "env_error"
     else:
         try:
-            own = getattr(policy, "set_latency", None)
-            if callable(own) and own(latency):
+            if tell_latency(policy, latency):
                 measured, fixed = False, None  # the policy delays its own plans
             policy.reset(seed)
         except Exception as e:

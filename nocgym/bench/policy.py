@@ -96,6 +96,14 @@ def _version_of(obj: Any) -> str | None:
     return getattr(importlib.import_module(root), "__version__", None)
 
 
+def tell_latency(policy: Any, latency: str | float) -> bool:
+    """Passes the runner's latency mode to ``policy.set_latency`` if it has one; True if
+    the policy charges its compute time itself (an asynchronous MPC), so that the runner
+    holds none of its commands."""
+    own = getattr(policy, "set_latency", None)
+    return bool(own(latency)) if callable(own) else False
+
+
 class ControllerPolicy:
     """A controller object with ``reset()`` and ``act(obs)`` (reference, MPC, user)."""
 
@@ -113,10 +121,7 @@ class ControllerPolicy:
         return self.controller.act(obs)
 
     def set_latency(self, latency: str | float) -> bool:
-        """Passes the latency mode on; True if the controller charges its compute time
-        itself (an asynchronous MPC), so that the runner does not hold its commands."""
-        own = getattr(self.controller, "set_latency", None)
-        return bool(own(latency)) if callable(own) else False
+        return tell_latency(self.controller, latency)
 
     def stats(self) -> dict[str, Any]:
         """The controller's own statistics (an MPC's solve times), if it keeps any."""
@@ -152,8 +157,7 @@ class EstimatedPolicy:
         return self.policy.act(self.estimator.update(obs))
 
     def set_latency(self, latency: str | float) -> bool:
-        own = getattr(self.policy, "set_latency", None)
-        return bool(own(latency)) if callable(own) else False
+        return tell_latency(self.policy, latency)
 
     def stats(self) -> dict[str, Any]:
         get = getattr(self.policy, "stats", None)
