@@ -181,7 +181,9 @@ def accuracy(prob: Fixed, sol) -> dict[str, float]:
 
 def compiled_jacobian(model, sol, repeats: int) -> dict:
     """ns per Jacobian evaluation in C++, analytic vs finite differences, in turns, at
-    nine states along the solution (median over states and repeats)."""
+    nine states along the solution (median over states and repeats). The speedup is the
+    median of the ratios of back-to-back pairs: the machine's speed drifts between
+    pairs, hardly within one."""
     picks = np.linspace(0, len(sol.inputs) - 1, 9).astype(int)
     times = {False: [], True: []}
     for _ in range(repeats):
@@ -191,7 +193,13 @@ def compiled_jacobian(model, sol, repeats: int) -> dict:
                 times[fd].append(model.time_jacobian(sol.states[k], sol.inputs[k], 2000))
     model.finite_differences = False
     an, fd = (1e9 * statistics.median(times[f]) for f in (False, True))
-    return {"analytic_ns": an, "finite_differences_ns": fd, "speedup": fd / an}
+    pairs = [f / a for a, f in zip(times[False], times[True], strict=True)]
+    return {
+        "analytic_ns": an,
+        "finite_differences_ns": fd,
+        "speedup": statistics.median(pairs),
+        "speedup_pairs_p10_p90": [float(np.percentile(pairs, 10)), float(np.percentile(pairs, 90))],
+    }
 
 
 def measure(prob: Fixed, repeats: int) -> dict:

@@ -17,7 +17,11 @@ equations with the wheel torques' virtual work give ``M(q) qdd = h(q, qd, u)``. 
 header holds ``M`` and ``h`` after common-subexpression elimination and solves for
 ``qdd`` numerically (Cholesky); its Jacobian differentiates ``M qdd = h`` implicitly,
 ``d qdd/dq = M^-1 (dh/dq - d(M a)/dq |a=qdd)``, ``d qdd/dqd = M^-1 dh/dqd`` and
-``d qdd/du = M^-1 dh/du``, with the partials generated here.
+``d qdd/du = M^-1 dh/du``, with the partials generated here. The Jacobian's partials
+are linear in ``a = qdd``; their parts free of ``a`` are generated with ``M`` and ``h``
+(one block, shared subexpressions), the terms in ``a`` added after the solve, and one
+solve with ``M`` takes all 13 columns at once. Every expression is a sum over monomials
+of the rates and torques before elimination, which takes about half the operations.
 
 ``python -m nocgym.controllers.models.ballbot_codegen`` rewrites
 ``nocgym/controllers/cpp/ballbot_model.hpp``; ``generate_header()`` returns its text.
@@ -58,6 +62,7 @@ PARAMETERS: tuple[tuple[str, str, str], ...] = (
 )
 STATE = ("px", "py", "roll", "pitch", "yaw", "vx", "vy", "roll_rate", "pitch_rate", "yaw_rate")
 NQ, NU = 5, 3
+ROW = 16  # the 2 NQ + NU = 13 partials of a row of M qdd = h, padded for SIMD
 
 
 # Polynomial arithmetic: every quantity of the model is a polynomial in the parameters,
@@ -302,7 +307,7 @@ def _block(
         names[s] = f"u[{i}]"
     names.update(extra)
     used = set().union(*(e.free_symbols for e in exprs))
-    derived = [(k, v) for k, v in d.inputs.items() if k in used]
+    derived = [(k, v) for k, v in d.inputs.items() if k in used and k not in extra]
     used |= set().union(*(v.free_symbols for _, v in derived))
     angles = {a: sp.Symbol(names[a]) for a in d.q}
     lines = []
@@ -310,7 +315,7 @@ def _block(
     for s in (*d.p, *d.qd, *d.u, *extra):
         if s in used and s in names:
             lines.append(f"const double {s} = {names[s]};")
-    # Sines, cosines and 1 / r_b, once.
+    # 1 / r_b and the body torques, once.
     for sym, value in derived:
         lines.append(f"const double {sym} = {printer.doprint(value.xreplace(angles))};")
     for sym, e in subs:
@@ -324,30 +329,55 @@ def _indent(lines: list[str], n: int = 2) -> str:
     return "\n".join(" " * n + line for line in lines)
 
 
+def _collected(e: sp.Expr) -> sp.Expr:
+    """``e`` as a sum over monomials of the rates and body torques (cse then shares
+    their trigonometric and inertial coefficients): about 40 % fewer operations."""
+    d = derive()
+    return sp.collect(sp.expand(e), [*d.qd, *(s for s in d.inputs if s.name.startswith("body"))])
+
+
 def generate_header() -> str:
     """The text of ``ballbot_model.hpp``, deterministic for a given sympy version."""
     d = derive()
-    a, g_q, g_qd, g_u = d.a, d.g_q, d.g_qd, d.g_u
     mh = [(f"m[{5 * i + j}]", d.M[i, j]) for i in range(NQ) for j in range(i + 1)]
     mh += [(f"h[{i}]", d.h[i]) for i in range(NQ)]
-    jac = [(f"gq[{5 * i + j}]", g_q[i, j]) for i in range(NQ) for j in range(NQ)]
-    jac += [(f"gqd[{5 * i + j}]", g_qd[i, j]) for i in range(NQ) for j in range(NQ)]
-    jac += [(f"gu[{3 * i + j}]", g_u[i, j]) for i in range(NQ) for j in range(NU)]
-    jac = [(t, e) for t, e in jac if e != 0]  # the arrays start zeroed
-    block_mh = _block(d, mh, {}, "t")
-    block_jac = _block(d, jac, {s: f"a[{i}]" for i, s in enumerate(a)}, "t")
+    # g_q is linear in a = qdd: g_q = g0 + sum_j a_j dg_q/da_j. The parts that do not
+    # depend on a are computed with M and h, before the solve gives a. Row i of g holds
+    # row i of [g0, g_qd, g_u], so that one solve with M gives every column.
+    no_a = {s: 0 for s in d.a}
+    jac = [(f"g[{ROW * i + j}]", d.g_q[i, j].xreplace(no_a)) for i in range(NQ) for j in range(NQ)]
+    jac += [(f"g[{ROW * i + NQ + j}]", d.g_qd[i, j]) for i in range(NQ) for j in range(NQ)]
+    jac += [(f"g[{ROW * i + 2 * NQ + j}]", d.g_u[i, j]) for i in range(NQ) for j in range(NU)]
+    # Only the angles' columns: nothing depends on the ball position.
+    jac += [
+        (f"ga[{15 * k + 3 * i + j - 2}]", d.g_q[i, j].diff(d.a[k]))
+        for k in range(NQ)
+        for i in range(NQ)
+        for j in range(2, NQ)
+    ]
+    # Every entry is written, zeros included: no array needs clearing first.
+    jac = [(t, _collected(e)) for t, e in mh + jac]
+    pad = range(2 * NQ + NU, ROW)
+    jac += [(f"g[{ROW * i + j}]", sp.Integer(0)) for i in range(NQ) for j in pad]
+    mh = [(t, _collected(e)) for t, e in mh]
+    # The sines and cosines come in computed (sc), once per evaluation.
+    trig = {
+        sp.Symbol(f"{k}_{angle}"): f"sc[{2 * i + j}]"
+        for i, angle in enumerate(_ANGLES)
+        for j, k in enumerate("sc")
+    }
     params = "\n".join(
         f"//   p[{i:2d}] {name:16s} [{unit}] {meaning}"
         for i, (name, unit, meaning) in enumerate(PARAMETERS)
     )
-    state = ", ".join(STATE)
     return _TEMPLATE.format(
         sympy=sp.__version__,
         np=len(PARAMETERS),
         params=params,
-        state=state,
-        mass_forces=_indent(block_mh),
-        partials=_indent(block_jac),
+        state=", ".join(STATE),
+        row=ROW,
+        mass_forces=_indent(_block(d, mh, trig, "t")),
+        partials=_indent(_block(d, jac, trig, "t")),
     )
 
 
@@ -380,43 +410,76 @@ constexpr int NX = 10, NU = 3, NP = {np};
 
 namespace detail {{
 
-// M (lower triangle of the row-major 5x5 m) and h of M qdd = h.
-inline void mass_forces(const double* p, const double* x, const double* u, double* m,
-                        double* h) {{
+// sc = sin and cos of roll, pitch and yaw (x[2], x[3], x[4]), in that order.
+inline void angles(const double* x, double* sc) {{
+  for (int i = 0; i < 3; ++i) {{
+    sc[2 * i] = std::sin(x[2 + i]);
+    sc[2 * i + 1] = std::cos(x[2 + i]);
+  }}
+}}
+
+// M (lower triangle of the row-major 5x5 m) and h of M qdd = h; sc from angles.
+inline void mass_forces(const double* p, const double* x, const double* u, const double* sc,
+                        double* m, double* h) {{
 {mass_forces}
 }}
 
-// Row-major gq = dh/dq - d(M a)/dq (5x5), gqd = dh/dqd (5x5), gu = dh/du (5x3), at a = qdd;
-// entries not written are zero.
-inline void partials(const double* p, const double* x, const double* u, const double* a,
-                     double* gq, double* gqd, double* gu) {{
+// M and h as mass_forces does, and the partials of M qdd = h that do not depend on qdd:
+// g (5 x ROW, row-major) = [dh/dq - d(M a)/dq at a = 0, dh/dqd, dh/du] in columns 0-4,
+// 5-9, 10-12 (13-15 zero), and ga[15 k + 3 i + j - 2] = -d M[i][k] / dq_j (j = 2, 3, 4:
+// the angles), the coefficient of a_k in d(M a)/dq. sc from angles.
+inline void mass_forces_partials(const double* p, const double* x, const double* u,
+                                 const double* sc, double* m, double* h, double* g,
+                                 double* ga) {{
 {partials}
 }}
 
-// In place: the lower triangle of the row-major 5x5 m becomes L with M = L L^T.
-inline void cholesky(double* m) {{
+// In place: the lower triangle of the row-major 5x5 m becomes L with M = L L^T; inv_d
+// gets 1 / diag(L), so that the solves multiply instead of divide.
+inline void cholesky(double* m, double* inv_d) {{
   for (int j = 0; j < 5; ++j) {{
     double d = m[5 * j + j];
     for (int k = 0; k < j; ++k) d -= m[5 * j + k] * m[5 * j + k];
     d = std::sqrt(d);
     m[5 * j + j] = d;
+    inv_d[j] = 1.0 / d;
     for (int i = j + 1; i < 5; ++i) {{
       double s = m[5 * i + j];
       for (int k = 0; k < j; ++k) s -= m[5 * i + k] * m[5 * j + k];
-      m[5 * i + j] = s / d;
+      m[5 * i + j] = s * inv_d[j];
     }}
   }}
 }}
 
-// In place: b becomes M^-1 b, given L from cholesky.
-inline void solve(const double* l, double* b) {{
+// In place: b becomes M^-1 b, given L and inv_d from cholesky.
+inline void solve(const double* l, const double* inv_d, double* b) {{
   for (int i = 0; i < 5; ++i) {{
     for (int k = 0; k < i; ++k) b[i] -= l[5 * i + k] * b[k];
-    b[i] /= l[5 * i + i];
+    b[i] *= inv_d[i];
   }}
   for (int i = 4; i >= 0; --i) {{
     for (int k = i + 1; k < 5; ++k) b[i] -= l[5 * k + i] * b[k];
-    b[i] /= l[5 * i + i];
+    b[i] *= inv_d[i];
+  }}
+}}
+
+constexpr int ROW = {row};
+
+// In place: the 5 x ROW row-major g becomes M^-1 g, all columns at once (they vectorize).
+inline void solve_rows(const double* l, const double* inv_d, double (&g)[5][ROW]) {{
+  for (int i = 0; i < 5; ++i) {{
+    for (int k = 0; k < i; ++k) {{
+      const double lik = l[5 * i + k];
+      for (int c = 0; c < ROW; ++c) g[i][c] -= lik * g[k][c];
+    }}
+    for (int c = 0; c < ROW; ++c) g[i][c] *= inv_d[i];
+  }}
+  for (int i = 4; i >= 0; --i) {{
+    for (int k = i + 1; k < 5; ++k) {{
+      const double lki = l[5 * k + i];
+      for (int c = 0; c < ROW; ++c) g[i][c] -= lki * g[k][c];
+    }}
+    for (int c = 0; c < ROW; ++c) g[i][c] *= inv_d[i];
   }}
 }}
 
@@ -424,10 +487,11 @@ inline void solve(const double* l, double* b) {{
 
 // Continuous-time dynamics: xdot (NX) at state x (NX), input u (NU), parameters p (NP).
 inline void flow(const double* p, const double* x, const double* u, double* xdot) {{
-  double m[25], h[5];
-  detail::mass_forces(p, x, u, m, h);
-  detail::cholesky(m);
-  detail::solve(m, h);
+  double sc[6], m[25], h[5], inv_d[5];
+  detail::angles(x, sc);
+  detail::mass_forces(p, x, u, sc, m, h);
+  detail::cholesky(m, inv_d);
+  detail::solve(m, inv_d, h);
   for (int i = 0; i < 5; ++i) {{
     xdot[i] = x[5 + i];
     xdot[5 + i] = h[i];
@@ -437,33 +501,26 @@ inline void flow(const double* p, const double* x, const double* u, double* xdot
 // flow and its Jacobians A = df/dx (NX x NX) and B = df/du (NX x NU), column-major.
 inline void flow_jacobian(const double* p, const double* x, const double* u, double* xdot,
                           double* A, double* B) {{
-  double m[25], a[5];
-  detail::mass_forces(p, x, u, m, a);
-  detail::cholesky(m);
-  detail::solve(m, a);
-  double gq[25] = {{}}, gqd[25] = {{}}, gu[15] = {{}}, col[5];
-  detail::partials(p, x, u, a, gq, gqd, gu);
+  using detail::ROW;
+  double sc[6], m[25], a[5], inv_d[5], ga[75];
+  alignas(32) double g[5][ROW];
+  detail::angles(x, sc);
+  detail::mass_forces_partials(p, x, u, sc, m, a, &g[0][0], ga);
+  detail::cholesky(m, inv_d);
+  detail::solve(m, inv_d, a);
+  // d qdd/dq's right-hand side at a = qdd: add the terms in a.
+  for (int k = 0; k < 5; ++k)
+    for (int i = 0; i < 5; ++i)
+      for (int j = 2; j < 5; ++j) g[i][j] += a[k] * ga[15 * k + 3 * i + j - 2];
+  detail::solve_rows(m, inv_d, g);
   for (int i = 0; i < NX * NX; ++i) A[i] = 0.0;
+  for (int i = 0; i < NX * NU; ++i) B[i] = 0.0;
   for (int i = 0; i < 5; ++i) {{
     xdot[i] = x[5 + i];
     xdot[5 + i] = a[i];
     A[i + NX * (5 + i)] = 1.0;  // d q/dt = qd
-  }}
-  for (int j = 0; j < 5; ++j) {{
-    for (int i = 0; i < 5; ++i) col[i] = gq[5 * i + j];
-    detail::solve(m, col);
-    for (int i = 0; i < 5; ++i) A[5 + i + NX * j] = col[i];
-    for (int i = 0; i < 5; ++i) col[i] = gqd[5 * i + j];
-    detail::solve(m, col);
-    for (int i = 0; i < 5; ++i) A[5 + i + NX * (5 + j)] = col[i];
-  }}
-  for (int j = 0; j < NU; ++j) {{
-    for (int i = 0; i < 5; ++i) col[i] = gu[3 * i + j];
-    detail::solve(m, col);
-    for (int i = 0; i < 5; ++i) {{
-      B[i + NX * j] = 0.0;
-      B[5 + i + NX * j] = col[i];
-    }}
+    for (int j = 0; j < NX; ++j) A[5 + i + NX * j] = g[i][j];
+    for (int j = 0; j < NU; ++j) B[5 + i + NX * j] = g[i][NX + j];
   }}
 }}
 
