@@ -61,21 +61,21 @@ nocgym/ANYmal-Trot-v0:
   clip_range: 0.2
   ent_coef: 0.0
 nocgym/Ballbot-Balance-v0:
-  n_timesteps: 2000000
+  n_timesteps: 3000000
   n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
     norm_reward: true
-  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.5)
+  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
-  n_steps: 32
-  batch_size: 1024
+  n_steps: 64
+  batch_size: 2048
   n_epochs: 5
   learning_rate: 0.0003
-  gamma: 0.99
+  gamma: 0.998
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
