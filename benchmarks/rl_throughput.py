@@ -77,7 +77,8 @@ def loop_rate(env_id: str, workers: int, rollouts: int) -> dict:
     torch.set_num_threads(1)
     hp = load_hyperparams("ppo", env_id)
     venv = VecNormalize(
-        vec_env(env_id, "nominal", hp.n_envs, workers, 0), gamma=hp.algo_kwargs["gamma"]
+        vec_env(env_id, "nominal", hp.n_envs, workers, 0, hp.frame_stack, hp.observer),
+        gamma=hp.algo_kwargs["gamma"],
     )
     model = PPO(
         "MlpPolicy", venv, seed=0, device="cpu", policy_kwargs=_policy_kwargs(hp), **hp.algo_kwargs

@@ -12,6 +12,7 @@ from nocgym.cli import main
 from nocgym.rl import load_artifact, load_hyperparams
 from nocgym.rl.sweep import run_sweep, sweep_runs
 from nocgym.rl.train import Run, read_state, status, train
+from nocgym.rl.wrappers import Observed
 
 ENV = "nocgym/Hexrotor-Hover-v0"  # short episodes while untrained: cheap evaluations
 PPO_TINY = {"timesteps": 512, "n_envs": 4, "n_steps": 64, "batch_size": 128,
@@ -32,6 +33,8 @@ def test_hyperparameter_files_merge_defaults_env_tables_and_overrides():
         load_hyperparams("dqn", ENV)
     with pytest.raises(ValueError, match="max_minutes must be > 0"):
         load_hyperparams("ppo", ENV, {"max_minutes": float("nan")})
+    with pytest.raises(ValueError, match="observer must be one of \\['mocap'\\], got 'ekf'"):
+        load_hyperparams("ppo", ENV, {"observer": "ekf"})
     with pytest.raises(ValueError, match="checkpoint_freq must be >= 1"):
         load_hyperparams("ppo", ENV, {"checkpoint_freq": 0})
     # the budget is not part of a run's identity; the algorithm's settings are
@@ -62,7 +65,9 @@ def test_a_short_run_spends_its_budget_evaluates_and_records_the_machine(trained
     policy = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
     assert policy.stat().st_size < 1_000_000
     assert policy.with_suffix(".vecnormalize.pkl").is_file()
-    assert meta["action_map"]["kind"] == "normalized" and meta["sb3_env_wrapper"] is None
+    assert meta["action_map"]["kind"] == "normalized" and meta["observer"] == "mocap"
+    assert meta["sb3_env_wrapper"] == "nocgym.rl.wrappers.Observed(observer='mocap')"
+    assert meta["obs_shape"] == [gym.make(ENV).observation_space.shape[0] + 21]
 
 
 def test_the_policy_runs_in_a_bench_suite_with_its_hash_and_budget(trained, tmp_path):
@@ -85,7 +90,9 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
 
     out, _ = trained
     zip_ = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
-    venv = DummyVecEnv([lambda: gym.make(ENV)])
+    observer = json.loads(zip_.with_suffix(".json").read_text())["observer"]
+    assert observer == "mocap"  # what Hover trains with: the sidecar's sb3_env_wrapper
+    venv = DummyVecEnv([lambda: Observed(gym.make(ENV), observer)])
     venv = VecNormalize.load(str(zip_.with_suffix(".vecnormalize.pkl")), venv)
     venv.training, venv.norm_reward = False, False
     model = PPO.load(zip_, device="cpu")
@@ -95,7 +102,7 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
     obs = venv.reset()
     raw, _ = env.reset(seed=3)
     for _ in range(20):
-        np.testing.assert_allclose(venv.get_original_obs()[0], raw, rtol=1e-6)
+        np.testing.assert_allclose(venv.get_original_obs()[0][: raw.size], raw, rtol=1e-6)
         sb3_action, _ = model.predict(obs, deterministic=True)
         ours = artifact.predict(raw)
         np.testing.assert_allclose(sb3_action[0], ours, rtol=1e-5, atol=1e-6)

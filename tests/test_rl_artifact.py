@@ -187,26 +187,47 @@ def test_shipped_policies_load_and_act_within_the_env_bounds(path):
     assert meta["env_id"] in nocgym.ENVS
 
 
-def _write_stacked(tmp: Path, env: gym.Env, n: int) -> tuple[Path, object]:
-    """A gSDE PPO policy file on the last ``n`` observations, as train() writes it."""
+def _write_policy(tmp: Path, name: str, venv, use_sde: bool = False, **meta) -> tuple[Path, object]:
+    """A PPO policy file on ``venv``'s observations, as train() writes it."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = VecNormalize(venv)
+    venv.obs_rms.mean = np.linspace(-1, 1, venv.observation_space.shape[0])
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu",
+                use_sde=use_sde, policy_kwargs={"net_arch": [16], "activation_fn": torch.nn.Tanh,
+                                                "log_std_init": -2.0})
+    kw = {"net_arch": [16], "activation": "tanh", "log_std_init": -2.0}
+    meta = {"algo": "ppo", "env_id": ENV, "obs_shape": list(venv.observation_space.shape),
+            "action_shape": list(venv.action_space.shape),
+            "policy_kwargs": kw | ({"use_sde": True} if use_sde else {}),
+            "action_map": env_action_map(gym.make(ENV)), **meta}
+    path = tmp / f"{name}.zip"
+    save_artifact(model, path, meta, venv)
+    return path, model
+
+
+def _write_stacked(tmp: Path, env: gym.Env, n: int) -> tuple[Path, object]:
+    """A gSDE PPO policy file on the last ``n`` observations."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     from nocgym.rl.wrappers import History
 
-    venv = VecNormalize(DummyVecEnv([lambda: History(env, n)]))
-    venv.obs_rms.mean = np.linspace(-1, 1, venv.observation_space.shape[0])
-    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu", use_sde=True,
-                policy_kwargs={"net_arch": [16], "activation_fn": torch.nn.Tanh,
-                               "log_std_init": -2.0})
-    kw = {"net_arch": [16], "activation": "tanh", "log_std_init": -2.0, "use_sde": True}
-    meta = {"algo": "ppo", "env_id": ENV, "obs_shape": list(venv.observation_space.shape),
-            "action_shape": list(env.action_space.shape), "policy_kwargs": kw,
-            "frame_stack": n, "action_map": env_action_map(env)}
-    path = tmp / "stacked.zip"
-    save_artifact(model, path, meta, venv)
-    return path, model
+    return _write_policy(tmp, "stacked", DummyVecEnv([lambda: History(env, n)]), use_sde=True,
+                         frame_stack=n)
+
+
+def _network(path: Path, model):
+    """The trained network's deterministic action for an observation of its training env."""
+    stats = json.loads(sidecar_of(path).read_text())["obs_normalization"]
+    mean, std = np.asarray(stats["mean"]), np.sqrt(np.asarray(stats["var"]) + stats["epsilon"])
+
+    def act(seen: np.ndarray) -> np.ndarray:
+        x = np.clip((seen - mean) / std, -10, 10).astype(np.float32)
+        return model.predict(x, deterministic=True)[0]
+
+    return act
 
 
 def test_a_policy_on_an_observation_history_acts_as_in_training_and_forgets_it_on_reset(tmp_path):
@@ -217,15 +238,13 @@ def test_a_policy_on_an_observation_history_acts_as_in_training_and_forgets_it_o
     artifact = load_artifact(path, env)
     assert artifact.frame_stack == 3
     venv = History(gym.make(ENV), 3)  # what the network saw in training
-    stats = json.loads(sidecar_of(path).read_text())["obs_normalization"]
-    mean, std = np.asarray(stats["mean"]), np.sqrt(np.asarray(stats["var"]) + stats["epsilon"])
+    network = _network(path, model)
     for episode in range(2):
         artifact.reset()
         obs, _ = env.reset(seed=episode)
         stacked, _ = venv.reset(seed=episode)
         for _ in range(5):
-            x = np.clip((stacked - mean) / std, -10, 10).astype(np.float32)
-            want, _ = model.predict(x, deterministic=True)
+            want = network(stacked)
             got = artifact.predict(obs)
             np.testing.assert_allclose(got, np.clip(want, -1, 1), rtol=1e-5, atol=1e-6)
             obs, *_ = env.step(got)
@@ -268,3 +287,51 @@ def test_shipped_policies_come_in_three_training_runs_that_each_passed_their_eva
         for meta in metas:  # a finished budget, and its last evaluation on record
             assert meta["budget"]["timesteps_done"] >= meta["budget"]["timesteps"], key
             assert meta["final_eval"]["success_rate"] is not None, key
+
+
+def _write_observed(tmp: Path) -> tuple[Path, object]:
+    """A PPO policy file on the mocap observer's estimate."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from nocgym.rl.wrappers import Observed
+
+    venv = DummyVecEnv([lambda: Observed(gym.make(ENV), "mocap")])
+    return _write_policy(tmp, "observed", venv, observer="mocap")
+
+
+@pytest.mark.parametrize("units", ["normalized", "physical"])
+def test_a_policy_on_the_mocap_observer_acts_as_in_training_in_either_action_units(
+    tmp_path, units
+):
+    from nocgym.rl.wrappers import Observed
+
+    path, model = _write_observed(tmp_path)
+    env = gym.make(ENV, action_units=units)
+    artifact = load_artifact(path, env)
+    trained = Observed(gym.make(ENV), "mocap")  # what the network saw in training
+    network, scaling = _network(path, model), env.unwrapped.action_scaling
+    for episode in range(2):
+        artifact.reset()
+        obs, _ = env.reset(seed=episode)
+        seen, _ = trained.reset(seed=episode)
+        for _ in range(30):
+            want = network(seen)
+            got = artifact.predict(obs)
+            np.testing.assert_allclose(scaling.to_physical(got),
+                                       trained.unwrapped.action_scaling.to_physical(want),
+                                       rtol=1e-4, atol=1e-3)
+            obs, *_ = env.step(got)
+            seen, *_ = trained.step(want)
+        # the estimate moved: a velocity the frames do not hold
+        assert np.any(seen[-18:-15] != 0.0)
+
+
+def test_an_observer_policy_refuses_an_env_its_observer_cannot_read_and_unknown_observers(
+    tmp_path,
+):
+    path, _ = _write_observed(tmp_path)
+    with pytest.raises(ValueError, match="the mocap observer needs a motion-capture hexrotor"):
+        load_artifact(path, gym.make("nocgym/Joint-v0"))
+    _edit(path, lambda m: {**m, "observer": "lidar"})
+    with pytest.raises(ValueError, match="'observer' is 'lidar'; known: \\['mocap'\\]"):
+        load_artifact(path, gym.make(ENV))

@@ -7,11 +7,12 @@ import subprocess
 import sys
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import yaml
 
 import nocgym
-from nocgym.rl.hyperparams import ALGOS
+from nocgym.rl.hyperparams import ALGOS, load_hyperparams
 from nocgym.rl.zoo import ZOO_KEYS, zoo_file, zoo_text
 
 
@@ -45,7 +46,29 @@ def test_every_env_id_has_an_entry_with_only_keys_rl_zoo3_or_sb3_reads(algo):
         kwargs = eval(entry["policy_kwargs"], {"nn": nn})  # as rl-zoo3 does
         assert set(kwargs) <= policy_keys
         assert entry["env_kwargs"] == {"profile": "nominal"}
-        assert entry["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
+        observer = load_hyperparams(algo, env_id).observer
+        if observer is None:
+            assert entry["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
+        else:  # the observer's estimate first, as nocgym train wraps
+            assert entry["env_wrapper"] == [
+                {"nocgym.rl.wrappers.Observed": {"observer": observer}},
+                "nocgym.rl.wrappers.UnitActions",
+            ]
+
+
+def test_rl_zoo3_builds_the_observed_env_that_nocgym_trains_on():
+    from rl_zoo3.utils import get_wrapper_class
+
+    from nocgym.rl.train import make_env
+
+    env_id = "nocgym/Hexrotor-Hover-v0"
+    entry = yaml.safe_load(zoo_file("ppo").read_text())[env_id]
+    theirs = get_wrapper_class(entry)(gym.make(env_id))
+    ours = make_env(env_id, "nominal", observer=load_hyperparams("ppo", env_id).observer)
+    assert theirs.observation_space == ours.observation_space
+    a, _ = theirs.reset(seed=1)
+    b, _ = ours.reset(seed=1)
+    np.testing.assert_array_equal(a, b)
 
 
 def test_rl_zoo3_trains_a_nocgym_env_from_the_shipped_file_and_the_result_loads(tmp_path):

@@ -80,17 +80,24 @@ class PolicyArtifact:
     clip_obs: float
     to_env: Any  # network action in [-1, 1] -> the env's action
     frame_stack: int = 1  # the policy sees the last frame_stack observations
+    observer: Any = None  # its estimate follows each observation (wrappers.OBSERVERS)
 
     def __post_init__(self) -> None:
         self._history: ObservationHistory | None = None
+        self._started = False
 
     def reset(self) -> None:
-        """Forgets the observation history: call it when a new episode starts."""
+        """Forgets the episode (observation history, observer): call it when one starts."""
         self._history = None
+        self._started = False
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
         """The action for ``obs``, the newest observation of the running episode."""
         x = np.asarray(obs, dtype=np.float32)
+        if self.observer is not None:
+            seen = self.observer.observe(obs) if self._started else self.observer.start(obs)
+            x = np.concatenate([x, seen])
+        self._started = True
         if self.frame_stack > 1:
             if self._history is None:
                 self._history = ObservationHistory(self.frame_stack, x.size)
@@ -100,7 +107,10 @@ class PolicyArtifact:
         if self.obs_mean is not None:
             x = np.clip((x - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
         a, _ = self.policy.predict(x.astype(np.float32), deterministic=True)
-        return self.to_env(np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0))
+        action = self.to_env(np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0))
+        if self.observer is not None:
+            self.observer.sent(action)
+        return action
 
 
 # -- the sidecar ----------------------------------------------------------------------
@@ -161,6 +171,10 @@ def validate_sidecar(meta: Any, side: Path) -> dict[str, Any]:
         raise _fail(side, "frame_stack", f"must be an integer in [1, {MAX_FRAME_STACK}]")
     if obs_n % stack:
         raise _fail(side, "frame_stack", f"does not divide obs_shape {meta['obs_shape']}")
+    from nocgym.rl.wrappers import OBSERVERS
+
+    if meta.get("observer") is not None and meta["observer"] not in OBSERVERS:
+        raise _fail(side, "observer", f"is {meta['observer']!r}; known: {sorted(OBSERVERS)}")
     for key in POLICY_KWARGS:
         if key not in kw:
             raise _fail(side, f"policy_kwargs.{key}", "is missing")
@@ -208,8 +222,10 @@ def validate_sidecar(meta: Any, side: Path) -> dict[str, Any]:
     return meta
 
 
-def _check_env(meta: dict[str, Any], env: gym.Env, path: Path) -> None:
+def _check_env(meta: dict[str, Any], env: gym.Env, path: Path, observer: Any) -> None:
     obs_shape = tuple(env.observation_space.shape)
+    if observer is not None:  # the observer's estimate follows each observation
+        obs_shape = (math.prod(obs_shape) + observer.size,)
     stack = meta.get("frame_stack", 1)
     if stack > 1:  # the policy's input is that many of the env's observations
         obs_shape = (math.prod(obs_shape) * stack,)
@@ -359,7 +375,12 @@ def load_artifact(path: str | Path, env: gym.Env, *, trust_pickle: bool = False)
                 f"sidecar {side.name} expects {meta['zip_sha256']}; the file was altered or "
                 f"replaced"
             )
-        _check_env(meta, env, path)
+        observer = None
+        if meta.get("observer") is not None:
+            from nocgym.rl.wrappers import make_observer
+
+            observer = make_observer(meta["observer"], env)
+        _check_env(meta, env, path, observer)
         state = _weights(path)
         kw = dict(meta["policy_kwargs"])
         kw["activation_fn"] = _activation(kw.pop("activation"))
@@ -382,7 +403,7 @@ def load_artifact(path: str | Path, env: gym.Env, *, trust_pickle: bool = False)
         to_env = _to_env(meta.get("action_map"), env)
         clip = float((norm or {}).get("clip", 10.0))
         stack = meta.get("frame_stack", 1)
-        return PolicyArtifact(path, meta, digest, policy, mean, std, clip, to_env, stack)
+        return PolicyArtifact(path, meta, digest, policy, mean, std, clip, to_env, stack, observer)
     if not trust_pickle:
         raise ValueError(
             f"{path} has no {side.name} sidecar, so loading it means unpickling it, which runs "

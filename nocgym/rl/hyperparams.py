@@ -33,8 +33,10 @@ OWN_KEYS = {
     "frame_stack": int,
 }
 # Keys that may be left out: ``max_minutes`` caps one sitting's wall-clock time (a run
-# stopped by it checkpoints and continues when the same command is given again).
-OPTIONAL_KEYS = {"max_minutes": float}
+# stopped by it checkpoints and continues when the same command is given again);
+# ``observer`` names the onboard estimate appended to the observation
+# (``nocgym.rl.wrappers.OBSERVERS``).
+OPTIONAL_KEYS = {"max_minutes": float, "observer": str}
 ALGO_KEYS = {
     "ppo": {
         "n_steps",
@@ -84,6 +86,7 @@ class Hyperparams:
     log_std_init: float
     frame_stack: int
     max_minutes: float | None = None
+    observer: str | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def policy_kwargs(self) -> dict[str, Any]:
@@ -114,7 +117,8 @@ class Hyperparams:
         ``checkpoint_freq`` or evaluation schedule; any other change is another run.
         """
         budget = ("timesteps", "max_minutes", "checkpoint_freq", "eval_freq", "eval_episodes")
-        return {k: v for k, v in self.as_dict().items() if k not in budget}
+        unset = {k for k in OPTIONAL_KEYS if getattr(self, k) is None}
+        return {k: v for k, v in self.as_dict().items() if k not in budget and k not in unset}
 
 
 def load_hyperparams(
@@ -171,4 +175,12 @@ def load_hyperparams(
         raise ValueError(
             f"{algo} {env_id}: max_minutes must be > 0 and finite, got {own['max_minutes']}"
         )
+    if "observer" in own:
+        from nocgym.rl.wrappers import OBSERVERS
+
+        if own["observer"] not in OBSERVERS:
+            raise ValueError(
+                f"{algo} {env_id}: observer must be one of {sorted(OBSERVERS)}, "
+                f"got {own['observer']!r}"
+            )
     return Hyperparams(algo=algo, env_id=env_id, algo_kwargs=merged, **own)

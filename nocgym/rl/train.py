@@ -106,25 +106,38 @@ class Run:
 
 
 # -- envs -----------------------------------------------------------------------------
-def make_env(env_id: str, profile: str, frame_stack: int = 1) -> gym.Env:
-    """The training env: ``gym.make`` with the profile, in ``[-1, 1]`` actions, with the
+def make_env(
+    env_id: str, profile: str, frame_stack: int = 1, observer: str | None = None
+) -> gym.Env:
+    """The training env: ``gym.make`` with the profile, the ``observer``'s estimate after
+    each observation (``nocgym.rl.wrappers.Observed``), in ``[-1, 1]`` actions, with the
     last ``frame_stack`` observations in each one (``nocgym.rl.wrappers.History``)."""
     import nocgym  # noqa: F401  (registers the envs in a fresh process)
-    from nocgym.rl.wrappers import History, UnitActions, unit_box
+    from nocgym.rl.wrappers import History, Observed, UnitActions, unit_box
 
     env = gym.make(env_id, profile=profile)
+    if observer is not None:  # inside UnitActions: the observer hears the env's own units
+        env = Observed(env, observer)
     env = env if unit_box(env.action_space) else UnitActions(env)
     return History(env, frame_stack) if frame_stack > 1 else env
 
 
-def _monitored(env_id: str, profile: str, frame_stack: int = 1) -> gym.Env:
+def _monitored(
+    env_id: str, profile: str, frame_stack: int = 1, observer: str | None = None
+) -> gym.Env:
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(make_env(env_id, profile, frame_stack))
+    return Monitor(make_env(env_id, profile, frame_stack, observer))
 
 
 def vec_env(
-    env_id: str, profile: str, n_envs: int, workers: int, seed: int, frame_stack: int = 1
+    env_id: str,
+    profile: str,
+    n_envs: int,
+    workers: int,
+    seed: int,
+    frame_stack: int = 1,
+    observer: str | None = None,
 ) -> Any:
     """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded."""
     from functools import partial
@@ -133,7 +146,7 @@ def vec_env(
 
     from nocgym.rl.vec import ShardedVecEnv
 
-    fns = [partial(_monitored, env_id, profile, frame_stack)] * n_envs
+    fns = [partial(_monitored, env_id, profile, frame_stack, observer)] * n_envs
     workers = max(1, min(workers, n_envs))
     venv = DummyVecEnv(fns) if workers == 1 else ShardedVecEnv(fns, workers, info_keys=INFO_KEYS)
     venv.seed(seed)
@@ -344,9 +357,10 @@ def train(
     torch.set_num_threads(1)  # small networks: threads cost more than they give
     cls = {"ppo": PPO, "sac": SAC}[algo]
     gamma = hp.algo_kwargs.get("gamma", 0.99)
-    base = vec_env(env_id, profile, hp.n_envs, workers, seed, hp.frame_stack)
+    base = vec_env(env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer)
+    evaluated = [lambda: _monitored(env_id, profile, hp.frame_stack, hp.observer)]
     eval_env = VecNormalize(  # one copy per episode, stepped together in this process
-        DummyVecEnv([lambda: _monitored(env_id, profile, hp.frame_stack)] * hp.eval_episodes),
+        DummyVecEnv(evaluated * hp.eval_episodes),
         norm_obs=hp.norm_obs,
         norm_reward=False,
         training=False,
@@ -468,6 +482,13 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
+def _sb3_wrappers(hp: Hyperparams, unit_actions: bool) -> str | None:
+    """The wrappers plain SB3 needs around ``gym.make`` to act as trained, innermost first."""
+    chain = [f"nocgym.rl.wrappers.Observed(observer={hp.observer!r})"] if hp.observer else []
+    chain += ["nocgym.rl.wrappers.UnitActions"] if unit_actions else []
+    return ", then ".join(chain) or None
+
+
 def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, nocgym) -> dict:
     ev = state["evals"]
     returns, successes = ev["returns"], ev["successes"]
@@ -500,9 +521,10 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
         "obs_shape": list(venv.observation_space.shape),
         "action_shape": list(venv.action_space.shape),
         "action_map": action_map,
-        "sb3_env_wrapper": "nocgym.rl.wrappers.UnitActions" if wrapped else None,
+        "sb3_env_wrapper": _sb3_wrappers(hp, wrapped),
         "policy_kwargs": hp.policy_kwargs(),
         "frame_stack": hp.frame_stack,
+        "observer": hp.observer,
         "hyperparams": hp.as_dict(),
         "budget": {
             "timesteps": hp.timesteps,

@@ -1,6 +1,7 @@
 """The wrappers the baselines train with, for nocgym and for rl-zoo3 alike: actions in
-[-1, 1] (``UnitActions``) and, where a policy needs rates, an observation history
-(``History``)."""
+[-1, 1] (``UnitActions``), where a policy needs rates an observation history
+(``History``), and where a controller would estimate the state first, the same onboard
+estimate appended to the observation (``Observed``, with an observer of ``OBSERVERS``)."""
 
 from __future__ import annotations
 
@@ -96,3 +97,88 @@ class History(gym.Wrapper):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         return self.history.push(obs), reward, terminated, truncated, info
+
+
+class MocapObserver:
+    """What the Firefly's controllers estimate from late, noisy, lossy motion capture.
+
+    The cascade and the MPC act on ``MocapEstimator``'s latency-compensated position,
+    velocity and attitude, not on the frames; a learned policy gets the same estimate,
+    from the same observations and the nominal model: position (3), velocity (3, the
+    frames hold none), attitude as a rotation matrix (9, row-major) and the last command
+    sent (the rotors lag their commands), normalized around hover whatever the env's
+    action units. ``start`` and ``observe`` give these features
+    for the episode's first and later observations, ``sent`` reports each action.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        from nocgym.controllers.hexrotor import MocapEstimator
+        from nocgym.sim.actions import ActionScaling
+
+        u = env.unwrapped
+        names = {b.name for b in getattr(u, "obs_layout", ())}
+        if not {"position", "quat", "gyro"} <= names or not hasattr(u, "action_scaling"):
+            raise ValueError(
+                f"the mocap observer needs a motion-capture hexrotor env (position, quat and "
+                f"gyro blocks); {u.spec.id if u.spec else type(u).__name__} has {sorted(names)}"
+            )
+        self._env, self._make = env, MocapEstimator
+        sc = self._scaling = u.action_scaling
+        self._unit = ActionScaling(sc.low, sc.high, sc.nominal, "normalized")
+        self._k_n = u.nominal_model().k_n
+        self.size = 15 + sc.low.size
+
+    def start(self, obs: np.ndarray) -> np.ndarray:
+        self._estimator = self._make(self._env)
+        self._estimator.start(np.asarray(obs, dtype=np.float64))
+        self._last = np.zeros(self._scaling.low.size)
+        return self.observe(obs)
+
+    def observe(self, obs: np.ndarray) -> np.ndarray:
+        p, v = self._estimator.update(np.asarray(obs, dtype=np.float64))
+        return np.concatenate([p, v, self._estimator.R.ravel(), self._last]).astype(np.float32)
+
+    def sent(self, action: np.ndarray) -> None:
+        """The action just sent to the env, in the env's units."""
+        w = self._scaling.to_physical(action)
+        self._estimator.command(self._k_n * w * w)
+        self._last = self._unit.to_env(w)
+
+
+OBSERVERS = {"mocap": MocapObserver}
+
+
+def make_observer(name: str, env: gym.Env) -> MocapObserver:
+    if name not in OBSERVERS:
+        raise ValueError(f"unknown observer {name!r}; known: {sorted(OBSERVERS)}")
+    return OBSERVERS[name](env)
+
+
+class Observed(gym.Wrapper):
+    """The env's observation followed by an observer's estimate (``OBSERVERS[observer]``).
+
+    The baselines train with it where ``observer`` is set in their hyperparameters; a
+    policy file's sidecar names the observer, and ``nocgym.rl.artifact`` runs it when
+    the policy acts. Actions reach the env unchanged (the observer only hears of them).
+    """
+
+    def __init__(self, env: gym.Env, observer: str) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        if not (isinstance(space, gym.spaces.Box) and len(space.shape) == 1):
+            raise ValueError(f"Observed needs a flat Box observation space, got {space}")
+        self.observer = make_observer(observer, env)
+        inf = np.full(self.observer.size, np.inf, dtype=np.float32)
+        self.observation_space = gym.spaces.Box(
+            np.concatenate([space.low, -inf]), np.concatenate([space.high, inf]), dtype=np.float32
+        )
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return np.concatenate([obs, self.observer.start(obs)]), info
+
+    def step(self, action):
+        self.observer.sent(action)
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        obs = np.concatenate([obs, self.observer.observe(obs)])
+        return obs, reward, terminated, truncated, info

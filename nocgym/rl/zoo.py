@@ -12,7 +12,8 @@ Each entry holds rl-zoo3's keys (``n_timesteps``, ``n_envs``, ``policy``,
 profile) and the algorithm's own keyword arguments. ``env_wrapper`` is
 ``nocgym.rl.wrappers.UnitActions``, which leaves nocgym's ``[-1, 1]`` actions as they
 are and rescales any other bounds, as ``nocgym train`` does; where ``frame_stack`` > 1 it
-is followed by ``nocgym.rl.wrappers.History``, the same observation history. The files
+is followed by ``nocgym.rl.wrappers.History``, the same observation history, and where
+an ``observer`` is set it is preceded by ``nocgym.rl.wrappers.Observed``. The files
 are committed; a test checks that they equal what this module generates.
 """
 
@@ -36,6 +37,7 @@ ZOO_KEYS = (
 ACTIVATION_FN = {"tanh": "nn.Tanh", "relu": "nn.ReLU", "elu": "nn.ELU"}
 WRAPPER = "nocgym.rl.wrappers.UnitActions"
 HISTORY = "nocgym.rl.wrappers.History"  # where frame_stack > 1, after UnitActions
+OBSERVED = "nocgym.rl.wrappers.Observed"  # where an observer is set, before UnitActions
 
 
 def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any]:
@@ -47,6 +49,11 @@ def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any
         f"dict(net_arch={arch}, activation_fn={ACTIVATION_FN[kw['activation']]}, "
         f"log_std_init={kw['log_std_init']})"
     )
+    wrappers: list[Any] = [WRAPPER]
+    if hp.observer is not None:
+        wrappers.insert(0, {OBSERVED: {"observer": hp.observer}})
+    if hp.frame_stack > 1:
+        wrappers.append({HISTORY: {"n": hp.frame_stack}})
     return {
         "n_timesteps": hp.timesteps,
         "n_envs": hp.n_envs,
@@ -54,9 +61,7 @@ def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any
         # rl-zoo3 adds the algorithm's gamma to these VecNormalize keywords itself
         "normalize": {"norm_obs": hp.norm_obs, "norm_reward": hp.norm_reward},
         "policy_kwargs": policy_kwargs,
-        "env_wrapper": WRAPPER
-        if hp.frame_stack == 1
-        else [WRAPPER, {HISTORY: {"n": hp.frame_stack}}],
+        "env_wrapper": WRAPPER if len(wrappers) == 1 else wrappers,
         "env_kwargs": {"profile": profile},
         **hp.algo_kwargs,
     }

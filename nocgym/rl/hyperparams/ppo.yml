@@ -175,14 +175,17 @@ nocgym/Hexrotor-GoTo-v0:
   clip_range: 0.2
   ent_coef: 0.0
 nocgym/Hexrotor-Hover-v0:
-  n_timesteps: 2000000
+  n_timesteps: 5000000
   n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
     norm_reward: true
-  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.5)
-  env_wrapper: nocgym.rl.wrappers.UnitActions
+  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.5)
+  env_wrapper:
+  - nocgym.rl.wrappers.Observed:
+      observer: mocap
+  - nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
   n_steps: 32
