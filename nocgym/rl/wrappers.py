@@ -145,10 +145,57 @@ class MocapObserver:
         self._last = self._unit.to_env(w)
 
 
-OBSERVERS = {"mocap": MocapObserver}
+class HeadingObserver:
+    """The ballbot's goal error and velocities in its heading frame.
+
+    The ballbot turns about its vertical as it balances, and its wheels push in its body
+    frame: a policy on world-frame errors must learn a map that turns with the yaw (and
+    wraps at +-pi). This observer rotates the goal error, the ball velocity and the goal
+    velocity (``ball_position``, ``ball_velocity``, ``goal``, ``goal_velocity``) by minus
+    the estimated yaw (``attitude``) and adds sin and cos of the yaw error: 8 features,
+    from this step's observation alone.
+    """
+
+    size = 8
+
+    def __init__(self, env: gym.Env) -> None:
+        u = env.unwrapped
+        s = {b.name: b.slice for b in getattr(u, "obs_layout", ())}
+        need = ("attitude", "ball_position", "ball_velocity", "goal", "goal_velocity")
+        if not set(need) <= set(s):
+            raise ValueError(
+                f"the heading observer needs a ballbot env ({', '.join(need)} blocks); "
+                f"{u.spec.id if u.spec else type(u).__name__} has {sorted(s)}"
+            )
+        self._s = s
+
+    def start(self, obs: np.ndarray) -> np.ndarray:
+        return self.observe(obs)
+
+    def observe(self, obs: np.ndarray) -> np.ndarray:
+        s, o = self._s, np.asarray(obs, dtype=np.float64)
+        yaw = o[s["attitude"]][2]
+        goal, rate = o[s["goal"]], o[s["goal_velocity"]]
+        c, n = np.cos(yaw), np.sin(yaw)
+        turn = np.array([[c, n], [-n, c]])  # world -> heading frame
+        error = goal[2] - yaw
+        return np.concatenate(
+            [
+                turn @ (goal[:2] - o[s["ball_position"]]),
+                turn @ o[s["ball_velocity"]],
+                turn @ rate[:2],
+                [np.sin(error), np.cos(error)],
+            ]
+        ).astype(np.float32)
+
+    def sent(self, action: np.ndarray) -> None:
+        """Nothing to hear: the features come from the observation alone."""
 
 
-def make_observer(name: str, env: gym.Env) -> MocapObserver:
+OBSERVERS = {"mocap": MocapObserver, "heading": HeadingObserver}
+
+
+def make_observer(name: str, env: gym.Env) -> MocapObserver | HeadingObserver:
     if name not in OBSERVERS:
         raise ValueError(f"unknown observer {name!r}; known: {sorted(OBSERVERS)}")
     return OBSERVERS[name](env)
