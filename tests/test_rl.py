@@ -33,7 +33,7 @@ def test_hyperparameter_files_merge_defaults_env_tables_and_overrides():
         load_hyperparams("dqn", ENV)
     with pytest.raises(ValueError, match="max_minutes must be > 0"):
         load_hyperparams("ppo", ENV, {"max_minutes": float("nan")})
-    with pytest.raises(ValueError, match="observer must be one of \\['mocap'\\], got 'ekf'"):
+    with pytest.raises(ValueError, match=r"observer must be one of \['heading', 'mocap'\], got"):
         load_hyperparams("ppo", ENV, {"observer": "ekf"})
     with pytest.raises(ValueError, match="checkpoint_freq must be >= 1"):
         load_hyperparams("ppo", ENV, {"checkpoint_freq": 0})

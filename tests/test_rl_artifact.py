@@ -333,5 +333,29 @@ def test_an_observer_policy_refuses_an_env_its_observer_cannot_read_and_unknown_
     with pytest.raises(ValueError, match="the mocap observer needs a motion-capture hexrotor"):
         load_artifact(path, gym.make("nocgym/Joint-v0"))
     _edit(path, lambda m: {**m, "observer": "lidar"})
-    with pytest.raises(ValueError, match="'observer' is 'lidar'; known: \\['mocap'\\]"):
+    with pytest.raises(ValueError, match="'observer' is 'lidar'; known: \\['heading', 'mocap'\\]"):
         load_artifact(path, gym.make(ENV))
+
+
+def test_the_heading_observer_turns_the_ballbot_errors_into_its_heading_frame():
+    from nocgym.rl.wrappers import Observed
+
+    env = Observed(gym.make("nocgym/Ballbot-GoTo-v0"), "heading")
+    s = {b.name: b.slice for b in env.unwrapped.obs_layout}
+    n = env.unwrapped.observation_space.shape[0]
+    obs, _ = env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        raw, seen = obs[:n], obs[n:]
+        yaw, goal = raw[s["attitude"]][2], raw[s["goal"]]
+        error = goal[:2] - raw[s["ball_position"]]
+        c, si = np.cos(yaw), np.sin(yaw)
+        np.testing.assert_allclose(seen[:2], [c * error[0] + si * error[1],
+                                              -si * error[0] + c * error[1]], atol=1e-5)
+        np.testing.assert_allclose(np.linalg.norm(seen[2:4]),
+                                   np.linalg.norm(raw[s["ball_velocity"]]), atol=1e-5)
+        np.testing.assert_allclose(seen[6:], [np.sin(goal[2] - yaw), np.cos(goal[2] - yaw)],
+                                   atol=1e-5)
+        obs, *_ = env.step(rng.uniform(-0.3, 0.3, 3).astype(np.float32))
+    with pytest.raises(ValueError, match="the heading observer needs a ballbot env"):
+        Observed(gym.make(ENV), "heading")
