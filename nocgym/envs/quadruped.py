@@ -124,6 +124,7 @@ class QuadrupedNominalModel:
     torque_limit: float  # N m, command bound
     effort_limit: float  # N m, the profile's actuator saturation
     velocity_limit: float  # rad/s
+    trot_frequency: float  # Hz, the robot's trotting gait (the Trot tasks' and the MPC's)
     position_lower: tuple[float, ...]  # rad
     position_upper: tuple[float, ...]  # rad
     kp: float  # N m/rad, the low-level PD of the position modes
@@ -845,6 +846,7 @@ class QuadrupedEnv(RobotEnv):
             torque_limit=self.facts.torque_limit,
             effort_limit=min(act.bounds[1], -act.bounds[0]),
             velocity_limit=self.facts.velocity_limit,
+            trot_frequency=self.facts.trot_frequency,
             position_lower=self._lower,
             position_upper=self._upper,
             kp=self.kp,

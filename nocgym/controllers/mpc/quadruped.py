@@ -249,7 +249,7 @@ class QuadrupedTask:
     ) -> list[Waypoint]:
         """Apex costs of the swing pairs whose apex falls in (-0.1 s, span + 0.1 s)."""
         s = self.slices
-        omega = 2 * math.pi * (c["gait_frequency"] or self._frequency)
+        omega = 2 * math.pi * (c["gait_frequency"] or self.spec.trot_frequency)
         if "gait_clock" in s:  # observed at the observation's time, moved on to the plan's
             sin, cos = obs[s["gait_clock"]]
             phase = math.atan2(sin, cos) + omega * (t - self._t_obs)
@@ -270,14 +270,8 @@ class QuadrupedTask:
                     out.append(Waypoint(target, w, tw, c["apex_spread"]))
         return out
 
-    @property
-    def _frequency(self) -> float:
-        from nocgym.envs.quadruped import FACTS
-
-        return FACTS[self.spec.robot].trot_frequency
-
     def _own_clock(self, t: float, c: dict[str, Any]) -> tuple[float, float]:
-        phase = 2 * math.pi * (c["gait_frequency"] or self._frequency) * t
+        phase = 2 * math.pi * (c["gait_frequency"] or self.spec.trot_frequency) * t
         return math.sin(phase), math.cos(phase)
 
     # -- action ------------------------------------------------------------------------
