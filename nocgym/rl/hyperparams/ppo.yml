@@ -61,17 +61,14 @@ nocgym/ANYmal-Trot-v0:
   clip_range: 0.2
   ent_coef: 0.0
 nocgym/Ballbot-Balance-v0:
-  n_timesteps: 2500000
+  n_timesteps: 3000000
   n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
     norm_reward: true
   policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)
-  env_wrapper:
-  - nocgym.rl.wrappers.Observed:
-      observer: heading
-  - nocgym.rl.wrappers.UnitActions
+  env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
   n_steps: 64
