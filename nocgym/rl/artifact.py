@@ -26,6 +26,10 @@ was mapped linearly onto the physical bounds (``RescaleAction``; files of format
 trained before nocgym's actions were normalized, are read this way with the env's
 actuator limits). Either way ``predict`` returns the action in the units of the env
 the file is loaded for, physical or normalized.
+
+A sidecar's ``observer`` (``nocgym.rl.wrappers.OBSERVERS``) names the onboard estimate the
+network saw after each observation in training; ``predict`` runs the same observer on
+the env the file is loaded for, from the episode's first observation (``reset``) on.
 """
 
 from __future__ import annotations
