@@ -123,6 +123,7 @@ class ShardedVecEnv(VecEnv):
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
         self.waiting = self.closed = False
+        self._owed: set[int] = set()  # workers whose reply to a step is still to be read
         for shard in self._shards:
             remote, work = ctx.Pipe()
             fns = CloudpickleWrapper([env_fns[i] for i in shard])
@@ -155,12 +156,16 @@ class ShardedVecEnv(VecEnv):
         return out
 
     def step_async(self, actions: np.ndarray) -> None:
-        for remote, shard in zip(self.remotes, self._shards, strict=True):
+        for i, (remote, shard) in enumerate(zip(self.remotes, self._shards, strict=True)):
             remote.send(("step", actions[shard.start : shard.stop]))
+            self._owed.add(i)
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
-        results = [remote.recv() for remote in self.remotes]
+        results = []
+        for i, remote in enumerate(self.remotes):
+            results.append(remote.recv())
+            self._owed.discard(i)  # an interruption between two replies leaves the rest owed
         self.waiting = False
         obs, rews, dones, infos, resets = zip(*results, strict=True)
         self.reset_infos = [i for part in resets for i in part]
@@ -186,9 +191,9 @@ class ShardedVecEnv(VecEnv):
     def close(self) -> None:
         if self.closed:
             return
-        if self.waiting:
-            for remote in self.remotes:
-                remote.recv()
+        for i in sorted(self._owed):  # only the step replies not yet taken: no wait on the rest
+            if self.remotes[i].poll(10):
+                self.remotes[i].recv()
         for remote in self.remotes:
             try:
                 remote.send(("close", None))
