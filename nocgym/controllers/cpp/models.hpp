@@ -25,15 +25,64 @@ struct HexrotorModel : Model<12, 6> {
   int nq() const override { return 6; }
   std::string name() const override { return "hexrotor"; }
 
-  void flow(const X& x, const U& u, X& xd) const override {
-    const double cr = std::cos(x[3]), sr = std::sin(x[3]), cp = std::cos(x[4]),
-                 sp = std::sin(x[4]), cy = std::cos(x[5]), sy = std::sin(x[5]);
+  // Sines and cosines of roll, pitch, yaw, and the Euler-rate terms: computed once per
+  // evaluation and shared by the flow and its Jacobians.
+  struct Trig {
+    double cr, sr, cp, sp, cy, sy, tp, sec;
+    explicit Trig(const X& x)
+        : cr(std::cos(x[3])), sr(std::sin(x[3])), cp(std::cos(x[4])), sp(std::sin(x[4])),
+          cy(std::cos(x[5])), sy(std::sin(x[5])), tp(sp / cp), sec(1.0 / cp) {}
+  };
+
+  void flow(const X& x, const U& u, X& xd) const override { flow_of(Trig(x), x, u, xd); }
+
+  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+    jacobian_of(Trig(x), x, u, A, B);
+  }
+
+  void flow_jacobian(const X& x, const U& u, X& xd, MatA& A, MatB& B) const override {
+    if (finite_differences) return Model::flow_jacobian(x, u, xd, A, B);
+    const Trig t(x);
+    flow_of(t, x, u, xd);
+    jacobian_of(t, x, u, A, B);
+  }
+
+  // Rows 0-5 only (p' = v, the Euler rates W w): what symplectic Euler's second point needs.
+  void position_rate(const X& x, const U& u, X& xd, MatA* A, MatB* B) const override {
+    if (finite_differences) return Model::position_rate(x, u, xd, A, B);
+    const Trig t(x);
     const Eigen::Vector3d w = x.segment<3>(9);
-    const double tp = sp / cp;
     xd.segment<3>(0) = x.segment<3>(6);
-    xd[3] = w[0] + sr * tp * w[1] + cr * tp * w[2];
-    xd[4] = cr * w[1] - sr * w[2];
-    xd[5] = (sr * w[1] + cr * w[2]) / cp;
+    euler_rates(t, w, xd);
+    if (!A) return;
+    A->topRows<6>().setZero();
+    B->topRows<6>().setZero();
+    A->block<3, 3>(0, 6).setIdentity();
+    euler_rate_jacobian(t, w, *A);
+  }
+
+ private:
+  static void euler_rates(const Trig& t, const Eigen::Vector3d& w, X& xd) {
+    xd[3] = w[0] + t.sr * t.tp * w[1] + t.cr * t.tp * w[2];
+    xd[4] = t.cr * w[1] - t.sr * w[2];
+    xd[5] = (t.sr * w[1] + t.cr * w[2]) * t.sec;
+  }
+  // Rows 3-5 of A: the Euler rates W(roll, pitch) w.
+  static void euler_rate_jacobian(const Trig& t, const Eigen::Vector3d& w, MatA& A) {
+    const double cr = t.cr, sr = t.sr, tp = t.tp, sec = t.sec;
+    A(3, 3) = cr * tp * w[1] - sr * tp * w[2];
+    A(3, 4) = (sr * w[1] + cr * w[2]) * sec * sec;
+    A(4, 3) = -sr * w[1] - cr * w[2];
+    A(5, 3) = (cr * w[1] - sr * w[2]) * sec;
+    A(5, 4) = (sr * w[1] + cr * w[2]) * t.sp * sec * sec;
+    A.block<3, 3>(3, 9) << 1, sr * tp, cr * tp, 0, cr, -sr, 0, sr * sec, cr * sec;
+  }
+
+  void flow_of(const Trig& t, const X& x, const U& u, X& xd) const {
+    const double cr = t.cr, sr = t.sr, cp = t.cp, sp = t.sp, cy = t.cy, sy = t.sy;
+    const Eigen::Vector3d w = x.segment<3>(9);
+    xd.segment<3>(0) = x.segment<3>(6);
+    euler_rates(t, w, xd);
     const double a = alloc.row(0).dot(u) / mass;
     xd[6] = a * (cy * sp * cr + sy * sr);
     xd[7] = a * (sy * sp * cr - cy * sr);
@@ -42,21 +91,13 @@ struct HexrotorModel : Model<12, 6> {
     xd.segment<3>(9) = Jinv * (moment - w.cross(J * w));
   }
 
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
-    const double cr = std::cos(x[3]), sr = std::sin(x[3]), cp = std::cos(x[4]),
-                 sp = std::sin(x[4]), cy = std::cos(x[5]), sy = std::sin(x[5]);
+  void jacobian_of(const Trig& t, const X& x, const U& u, MatA& A, MatB& B) const {
+    const double cr = t.cr, sr = t.sr, cp = t.cp, sp = t.sp, cy = t.cy, sy = t.sy;
     const Eigen::Vector3d w = x.segment<3>(9);
-    const double tp = sp / cp, sec = 1.0 / cp;
     A.setZero();
     B.setZero();
     A.block<3, 3>(0, 6).setIdentity();
-    // Euler rates W(roll, pitch) w.
-    A(3, 3) = cr * tp * w[1] - sr * tp * w[2];
-    A(3, 4) = (sr * w[1] + cr * w[2]) * sec * sec;
-    A(4, 3) = -sr * w[1] - cr * w[2];
-    A(5, 3) = (cr * w[1] - sr * w[2]) * sec;
-    A(5, 4) = (sr * w[1] + cr * w[2]) * sp * sec * sec;
-    A.block<3, 3>(3, 9) << 1, sr * tp, cr * tp, 0, cr, -sr, 0, sr * sec, cr * sec;
+    euler_rate_jacobian(t, w, A);
     // Thrust along the body z axis, R e3.
     const double a = alloc.row(0).dot(u) / mass;
     A(6, 3) = a * (-cy * sp * sr + sy * cr);

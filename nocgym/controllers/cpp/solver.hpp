@@ -63,6 +63,38 @@ inline MatrixXd dare(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, co
   throw std::runtime_error("dare: no stabilizing solution (is (A, B) stabilizable?)");
 }
 
+// The inverse of a small symmetric positive definite matrix by Cholesky, in plain loops;
+// false if it is not positive definite. Eigen's LLT solve with a matrix right-hand side
+// takes its blocked triangular-solve path even at 6 x 6.
+template <int N>
+bool spd_inverse(const Eigen::Matrix<double, N, N>& S, Eigen::Matrix<double, N, N>& inv) {
+  using Mat = Eigen::Matrix<double, N, N>;
+  const int n = (int)S.rows();
+  Mat L = Mat::Zero(n, n), Linv = Mat::Zero(n, n);
+  for (int j = 0; j < n; ++j) {
+    double d = S(j, j);
+    for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+    if (!(d > 0)) return false;  // also NaN
+    L(j, j) = std::sqrt(d);
+    const double r = 1.0 / L(j, j);
+    for (int i = j + 1; i < n; ++i) {
+      double s = S(i, j);
+      for (int k = 0; k < j; ++k) s -= L(i, k) * L(j, k);
+      L(i, j) = s * r;
+    }
+  }
+  for (int j = 0; j < n; ++j) {  // L Linv = I, column by column
+    Linv(j, j) = 1.0 / L(j, j);
+    for (int i = j + 1; i < n; ++i) {
+      double s = 0;
+      for (int k = j; k < i; ++k) s -= L(i, k) * Linv(k, j);
+      Linv(i, j) = s / L(i, i);
+    }
+  }
+  inv.noalias() = Linv.transpose() * Linv;
+  return true;
+}
+
 template <int NX, int NU>
 class Solver {
  public:
@@ -757,11 +789,9 @@ class Solver {
       Qx.noalias() += A[k].transpose() * pd;
       Qu = qu[k];
       Qu.noalias() += B[k].transpose() * pd;
-      Eigen::LLT<MatUU> llt(Quu);
-      if (llt.info() != Eigen::Success) return false;
       // The inverse of the small SPD Quu, then products: cheaper than triangular solves
       // with a 12-column right-hand side, which take Eigen's blocked path.
-      Hinv = llt.solve(MatUU::Identity(nu, nu));
+      if (!spd_inverse<NU>(Quu, Hinv)) return false;
       K_new[k].noalias() = -Hinv * Qux;
       l_new[k].noalias() = -Hinv * Qu;
       P = Qxx;
