@@ -22,6 +22,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from benchmarks.nmpc_flight import THESIS_COST
+
 RESULTS = Path(__file__).parent / "results" / "mpc_harsh.json"
 HEXROTOR = [
     "nocgym/Hexrotor-Hover-v0",
@@ -34,10 +36,7 @@ BALLBOT = ["nocgym/Ballbot-Balance-v0", "nocgym/Ballbot-GoTo-v0", "nocgym/Ballbo
 # ``[hardware]`` options): no rotor lag states, no delay compensation, no disturbance
 # estimate, the hexrotor's symplectic Euler.
 PLAIN = {
-    "hexrotor": {
-        "solver": {"integrator": "symplectic_euler"},
-        "hardware": {"actuator_lag": False, "command_delay": 0.0, "disturbance": False},
-    },
+    "hexrotor": THESIS_COST,
     "ballbot": {"hardware": {"delay": False, "actuator_lag": False, "disturbance": False}},
 }
 

@@ -1,8 +1,9 @@
 """Shared by the NMPC benchmarks: realistic hexrotor MPC problems from a recorded flight.
 
 ``record_flight`` flies ``nocgym/Hexrotor-Window-v0`` with ``MPCPolicy`` (the published
-window cost, here with a 4 s horizon) and keeps, for every MPC update, the state the
-solve started from and the task cost (``Plan``) the policy built from the observation.
+window cost as the thesis solves it, ``THESIS_COST``, here with a 4 s horizon) and keeps,
+for every MPC update, the state the solve started from and the task cost (``Plan``) the
+policy built from the observation.
 ``WindowProblem`` re-creates that update on a fresh ``OptimalControlProblem`` of any
 horizon: the terminal cost from the LQR about the goal, the window waypoints, and the
 LQR about the current state as the initial policy (thesis Algorithm 2).
@@ -25,6 +26,13 @@ from nocgym.controllers.ocp import OptimalControlProblem, Solution
 
 ENV_ID = "nocgym/Hexrotor-Window-v0"
 NODE_DT = 0.01  # s, the published window cost's node step
+# The thesis's problem (Paper I): the published cost without its ``[hardware]`` options
+# (no rotor-lag states, no delay compensation, no disturbance estimate), integrated by
+# symplectic Euler: the 12-state OCP the solver benchmarks and their peers compare on.
+THESIS_COST = {
+    "solver": {"integrator": "symplectic_euler"},
+    "hardware": {"actuator_lag": False, "command_delay": 0.0, "disturbance": False},
+}
 
 
 @dataclass
@@ -44,10 +52,13 @@ class Flight:
     solve_seconds_median: float  # of the policy's own (warm-started) updates
 
 
-def record_flight(seed: int = 0, horizon: float = 4.0) -> Flight:
-    """Flies one window episode with the MPC policy and keeps every update's problem."""
+def record_flight(seed: int = 0, horizon: float = 4.0, cost: dict | None = None) -> Flight:
+    """Flies one window episode with the MPC policy and keeps every update's problem;
+    ``cost`` overrides the published cost (default ``THESIS_COST``; ``{}``: as published)."""
+    cost = THESIS_COST if cost is None else cost
     env = gym.make(ENV_ID)
-    policy = MPCPolicy(env, cost={"solver": {"horizon": horizon}})
+    solver = {**cost.get("solver", {}), "horizon": horizon}
+    policy = MPCPolicy(env, cost={**cost, "solver": solver})
     starts: list[np.ndarray] = []
     solve = policy.ocp.solve
 
@@ -78,7 +89,7 @@ class WindowProblem:
     """The window OCP of ``flight`` on ``nodes`` nodes: ``update(sample)`` is one full MPC
     update (both LQRs, cost set-up, iLQR to convergence) with its phase times."""
 
-    def __init__(self, flight: Flight, nodes: int, method: str = "ilqr") -> None:
+    def __init__(self, flight: Flight, nodes: int, method: str = "ilqr", threads: int = 1) -> None:
         p = flight.policy
         cfg = p.config["solver"]
         self.task, self.Q, self.R, self.Q_lqr = p.task, p.Q, p.R, p.Q_lqr
@@ -90,6 +101,7 @@ class WindowProblem:
         self.max_iterations, self.tolerance = int(cfg["max_iterations"]), float(cfg["tolerance"])
         self.ocp.set_options(self.max_iterations, self.tolerance)
         self.ocp.set_input_limits(*self.task.input_limits)
+        self.ocp.set_threads(threads)
 
     def terminal_cost(self, plan: Plan) -> np.ndarray:
         """H: the Riccati solution of the LQR about the goal (Algorithm 2, final cost)."""

@@ -100,6 +100,33 @@ def gnms_rti(flight, samples: list[Sample], nodes: int, repeats: int) -> dict:
     }
 
 
+def full_update(flight, samples: list[Sample], repeats: int, threads: int = 1) -> dict:
+    """The 4 s full update over ``samples`` (median over repeats per state), on its own:
+    for the figures beside the main one (two threads, the hardware-aware model)."""
+    prob = WindowProblem(flight, 400, threads=threads)
+    runs: list[list[dict]] = [[] for _ in samples]
+    its = []
+    for r in range(repeats):
+        for i, s in enumerate(samples):
+            sol, times = prob.update(s)
+            if not sol.ok:
+                raise RuntimeError(f"solve from state {i} failed: {sol.info['status']}")
+            runs[i].append(times)
+            if r == 0:
+                its.append(int(sol.info["iterations"]))
+    total = per_state_median(runs, "total")
+    return {
+        "states": len(samples),
+        "repeats": repeats,
+        "threads": threads,
+        "state_size": prob.task.model.nx,
+        "integrator": prob.integrator,
+        "full_update_ms": {"median": 1e3 * statistics.median(total), "p95": 1e3 * pct(total, 95)},
+        "phase_median_ms": {k: 1e3 * statistics.median(per_state_median(runs, k)) for k in PHASES},
+        "iterations_mean": float(np.mean(its)),
+    }
+
+
 def plot(lag: dict, fit: dict, path: Path) -> None:
     import matplotlib
 
@@ -234,6 +261,11 @@ def main(quick: bool = False) -> bool:
     gnms = gnms_rti(
         flight, states[:: 2 if quick else 1][: 60 if quick else None], 400, 1 if quick else 3
     )
+    # Beside the thesis's problem: the same with the sensitivities on both cores, and the
+    # published cost as flown (the [hardware] options: six rotor-lag states, RK4).
+    two_threads = full_update(flight, head, repeats, threads=2)
+    hardware_flight = record_flight(cost={})
+    hardware = full_update(hardware_flight, hardware_flight.samples[:: 5 * stride_full], 2)
 
     median_ms = full["full_update_ms"]["median"]
     passed = {"full_update_median_4s": median_ms <= TARGET_MS}
@@ -242,14 +274,17 @@ def main(quick: bool = False) -> bool:
         {
             "benchmark": "nmpc_hexrotor",
             "env": "nocgym/Hexrotor-Window-v0",
-            "problem": "window task cost (published hexrotor-window.toml, horizon set per run), "
-            "the file's integrator, 10 ms nodes, input clamp [0, f_max]; "
+            "problem": "window task cost (published hexrotor-window.toml, horizon set per run) "
+            "as the thesis solves it: without the [hardware] options (12 states, symplectic "
+            "Euler), 10 ms nodes, input clamp [0, f_max], one thread; "
             "update = LQR about the goal (H) + cost set-up + LQR about the state "
             "(initial policy) + iLQR to convergence",
             "quick": quick,
             "full_update_4s": full,
             "policy_lag_vs_horizon": {**lag, "fit": fit, "plot": PLOT.name},
             "gnms_rti_4s": gnms,
+            "full_update_4s_two_threads": two_threads,
+            "full_update_4s_published_hardware_cost": hardware,
             "targets": {"full_update_median_4s_ms": TARGET_MS},
             "passed": passed,
             "measurement_seconds": seconds,
@@ -281,6 +316,11 @@ def main(quick: bool = False) -> bool:
         f"  GNMS RTI 4 s: feedback {gnms['feedback_phase_ms']['median']:.3f} ms, "
         f"preparation {gnms['preparation_phase_ms']['median']:.2f} ms (medians)"
     )
+    for name, r in (("two threads", two_threads), ("published [hardware] cost", hardware)):
+        print(
+            f"  {name}: {r['state_size']} states, {r['integrator']}, full update median "
+            f"{r['full_update_ms']['median']:.2f} ms, {r['iterations_mean']:.2f} iterations"
+        )
     print(
         f"  load {load_before['1min']:.2f} -> {load_after['1min']:.2f} on {load_after['cpus']} CPUs"
     )
