@@ -1,7 +1,7 @@
 """Paper VI on the whole HyQ: the factor on the joint PD gains where it goes unstable.
 
 For ``ideal``, ``nominal`` and ``harsh`` and both postures of
-``nocgym.envs.quadruped_stability`` (``stand``: on the ground with the reference
+``nocgym.analysis.quadruped_stability`` (``stand``: on the ground with the reference
 controller; ``air``: without gravity, legs free, as swing legs): the critical factor
 (scan by 1.25x, then four bisections) for three seeds (initial joint offsets, noise and,
 in ``harsh``, the drawn delays and masses differ), the one-joint analysis of a free
@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nocgym.envs.quadruped import ANYmalEnv, HyQEnv
-from nocgym.envs.quadruped_stability import (
+from nocgym.analysis.quadruped_stability import (
     AIR_HEIGHT,
     DURATION,
     GRID_RATIO,
@@ -31,6 +30,7 @@ from nocgym.envs.quadruped_stability import (
     shank_inertia,
     stand,
 )
+from nocgym.envs.quadruped import ANYmalEnv, HyQEnv
 from nocgym.io import write_json_atomic
 
 RESULTS = Path(__file__).parent / "results" / "quadruped_gain_margin.json"

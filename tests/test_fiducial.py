@@ -7,12 +7,9 @@ import numpy as np
 import pytest
 
 import nocgym  # noqa: F401  (registers the envs)
-from nocgym.envs.fiducial import (
-    CAMERA_PRESETS,
-    FiducialLocalizationEnv,
-    decode_detections,
-)
+from nocgym.envs.fiducial import CAMERA_PRESETS, FiducialLocalizationEnv
 from nocgym.envs.fiducial_tags import LAYOUTS, CameraModel, Occluder, Tag, TagLayout, look_quat
+from nocgym.tags import decode_detections
 
 
 def run_frames(env, seed, steps):

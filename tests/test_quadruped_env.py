@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import nocgym
+from nocgym.analysis.quadruped_stability import free_shank_margin, stand
 from nocgym.controllers.standing import StandingController
 from nocgym.envs.quadruped import ANYmalEnv, HyQEnv
-from nocgym.envs.quadruped_stability import free_shank_margin, stand
 from nocgym.sim import _hardware
 
 ROBOTS = [HyQEnv, ANYmalEnv]

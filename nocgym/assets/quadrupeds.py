@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -131,6 +132,32 @@ def _cached_pinocchio_model(robot: str) -> pin.Model:
 def pinocchio_model(robot: str) -> pin.Model:
     """Pinocchio's model of the robot's URDF with a free-flyer root (a fresh copy)."""
     return pin.Model(_cached_pinocchio_model(robot))
+
+
+def gravity_compensation(
+    model: pin.Model, data: pin.Data, q: np.ndarray, feet: Sequence[str]
+) -> np.ndarray:
+    """Joint torques that hold configuration ``q`` still on the given stance feet.
+
+    Statics of the floating base: ``g(q) = S^T tau + J_c^T f`` with the generalized
+    gravity ``g`` and the stacked foot-point Jacobians ``J_c``. The six base rows fix the
+    foot forces ``f`` (the least-norm ones that carry the weight); the joint rows then
+    give ``tau = g_j - J_cj^T f``. ``q`` is pinocchio's (quaternion x, y, z, w).
+    """
+    g = pin.computeGeneralizedGravity(model, data, q)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    jac = np.vstack(
+        [
+            pin.getFrameJacobian(
+                model, data, model.getFrameId(f), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+            )[:3]
+            for f in feet
+        ]
+    )
+    base = jac[:, :6].T
+    forces = base.T @ np.linalg.solve(base @ base.T, g[:6])  # least-norm solution
+    return g[6:] - jac[:, 6:].T @ forces
 
 
 def _spec(robot: str) -> RobotSpec:

@@ -37,7 +37,7 @@ import scipy.linalg
 from nocgym.geometry import wrap_angle
 
 if TYPE_CHECKING:
-    from nocgym.envs.ballbot import BallbotNominalModel
+    from nocgym.specs import BallbotNominalModel
 
 
 def linearize_upright(spec: BallbotNominalModel) -> tuple[np.ndarray, np.ndarray]:

@@ -7,37 +7,11 @@ encoders and the base attitude estimate.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import gymnasium as gym
 import numpy as np
 import pinocchio as pin
 
-
-def gravity_compensation(
-    model: pin.Model, data: pin.Data, q: np.ndarray, feet: Sequence[str]
-) -> np.ndarray:
-    """Joint torques that hold configuration ``q`` still on the given stance feet.
-
-    Statics of the floating base: ``g(q) = S^T tau + J_c^T f`` with the generalized
-    gravity ``g`` and the stacked foot-point Jacobians ``J_c``. The six base rows fix the
-    foot forces ``f`` (the least-norm ones that carry the weight); the joint rows then
-    give ``tau = g_j - J_cj^T f``. ``q`` is pinocchio's (quaternion x, y, z, w).
-    """
-    g = pin.computeGeneralizedGravity(model, data, q)
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    jac = np.vstack(
-        [
-            pin.getFrameJacobian(
-                model, data, model.getFrameId(f), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-            )[:3]
-            for f in feet
-        ]
-    )
-    base = jac[:, :6].T
-    forces = base.T @ np.linalg.solve(base @ base.T, g[:6])  # least-norm solution
-    return g[6:] - jac[:, 6:].T @ forces
+from nocgym.assets.quadrupeds import gravity_compensation
 
 
 class StandingController:

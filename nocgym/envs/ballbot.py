@@ -13,7 +13,7 @@ tilt, heading and ball odometry.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import mujoco
@@ -24,6 +24,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw, wrap_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
 from nocgym.sim.rewards import tolerance
+from nocgym.specs import BallbotNominalModel
 
 # -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
 BALL_RADIUS = 0.125  # m
@@ -247,40 +248,6 @@ def build_mjcf() -> str:
     for i in range(3):
         root.sensor.add("actuatorvel", name=f"wheel{i + 1}_speed", actuator=f"wheel{i + 1}")
     return root.to_xml_string()
-
-
-@dataclass(frozen=True)
-class BallbotNominalModel:
-    """Spec sheet of the ballbot: what a controller needs to build the model of eq. 3.6.
-
-    Frames: world z up, the body frame at the ball centre with z along the body axis.
-    ``torque_map`` (3x3, body frame) maps wheel torques [N m] to the torque on the body
-    about the ball centre; the ball gets its opposite. Wheel speeds [rad/s] are
-    ``torque_map.T @ (w_body - w_ball)``. ``mjcf`` is the nominal model (the one the env
-    simulates, before randomization), for linearizing with MuJoCo.
-    """
-
-    ball_radius: float  # m
-    ball_mass: float  # kg
-    ball_inertia: float  # kg m^2, about any axis through the centre
-    body_mass: float  # kg
-    body_inertia: tuple[float, float, float]  # kg m^2, principal, about the body CoM
-    body_com_height: float  # m, above the ball centre along the body axis
-    wheel_radius: float  # m
-    wheel_zenith: float  # rad, of the wheel contact points on the ball
-    wheel_azimuths: tuple[float, float, float]  # rad, body frame
-    wheel_axes: tuple[tuple[float, float, float], ...]  # unit vectors u_i, body frame
-    torque_map: tuple[tuple[float, float, float], ...]  # rows of the 3x3 map
-    torque_limit: float  # N m per wheel
-    imu_position: tuple[float, float, float]  # m, body frame
-    gravity: float  # m/s^2
-    physics_dt: float  # s
-    control_dt: float  # s
-    action_mode: str
-    actuator: dict[str, Any]  # the profile's wheel torque loop: type, tau, delay [s]
-    tilt_filter_time: float  # s, accelerometer time constant of the onboard tilt filter
-    fall_tilt: float  # rad, lean at which an episode ends
-    mjcf: str = field(repr=False)
 
 
 class OnboardEstimator:
@@ -735,7 +702,10 @@ class BallbotEnv(RobotEnv):
         effort = (t1 * t1 + t2 * t2 + t3 * t3) / WHEEL_TORQUE_LIMIT**2
         return {
             "reward_alive": w["alive"] * dt if tilt <= FALL_TILT else 0.0,
-            "reward_position": w["position"] * 0.5 * dt * (
+            "reward_position": w["position"]
+            * 0.5
+            * dt
+            * (
                 tolerance(pos_err, 0.0, POSITION_MARGIN) + tolerance(pos_err, 0.0, self.goal_radius)
             ),
             "reward_yaw": -w["yaw"] * yaw_err * yaw_err * dt,

@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -25,20 +25,19 @@ from scipy.interpolate import CubicSpline
 from nocgym.envs.fiducial_tags import (
     LAYOUTS,
     PRINT_SCALE,
-    TAG_FAMILY,
     TAG_GROUP,
     CameraModel,
-    Detection,
     ModelDetector,
     RenderedDetector,
     TagLayout,
-    tag_corners,
     tag_texture_png,
 )
 from nocgym.envs.registration import Registration
 from nocgym.geometry import cross, matrix_to_quat, so3_exp, so3_log
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.actions import ActionScaling
+from nocgym.specs import IMU_HEAD_BLOCKS, FiducialNominalModel
+from nocgym.tags import TAG_FAMILY, Detection
 
 PHYSICS_HZ = 1000  # physics and carrier; IMU samples and policy steps at 200 Hz
 CONTROL_HZ = 200
@@ -379,49 +378,6 @@ def texture_folder() -> Path:
     return folder
 
 
-@dataclass(frozen=True)
-class FiducialNominalModel:
-    """Spec sheet of the rig: camera intrinsics, extrinsics, IMU noise, tags, timing.
-
-    Frames: the IMU frame B (the rig's body frame), the camera frame V (x right, y down,
-    z forward, OpenCV), a tag frame T per tag (see ``nocgym.envs.fiducial_tags``), the
-    workspace frame (the reference tag's frame) and gravity along -z of an inertial
-    frame. Noise densities are the profile's, in data-sheet units.
-    """
-
-    camera_matrix: np.ndarray = field(compare=False, repr=False)  # 3 x 3, px
-    width: int
-    height: int
-    camera_rate: float  # Hz
-    pixel_noise: float  # px, corner std the detector is specified with
-    camera_position: tuple[float, float, float]  # m, r_BV: camera origin in B
-    camera_rotation: np.ndarray = field(compare=False, repr=False)  # R_BV (B <- V)
-    tag_size: float  # m, side of the black square
-    tag_family: str
-    reference_tag: int
-    imu_rate: float  # Hz
-    accel_noise_density: float  # m/s^2/sqrt(Hz)
-    accel_bias_density: float  # m/s^3/sqrt(Hz)
-    accel_bias_init: float  # m/s^2
-    gyro_noise_density: float  # rad/s/sqrt(Hz)
-    gyro_bias_density: float  # rad/s^2/sqrt(Hz)
-    gyro_bias_init: float  # rad/s
-    gravity: float  # m/s^2
-    control_dt: float  # s
-    max_tags: int
-    # Surveyed tags, id -> (position, rotation workspace <- tag); None: the map is unknown.
-    tag_map: dict[int, tuple[np.ndarray, np.ndarray]] | None = field(
-        default=None, compare=False, repr=False
-    )
-
-
-HEAD_BLOCKS: list[tuple] = [
-    ("accel", 3, "m/s^2", "imu", "accelerometer: specific force, 200 Hz"),
-    ("gyro", 3, "rad/s", "imu", "gyro angular velocity, 200 Hz"),
-    ("time", 1, "s", "", "time since the episode started"),
-]
-
-
 def detection_blocks(max_tags: int) -> list[tuple]:
     """Observation blocks of one camera frame's detections, ``max_tags`` slots."""
     return [
@@ -474,17 +430,6 @@ def _area(px: np.ndarray) -> float:
     return 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))
 
 
-def decode_detections(layout: ObsLayout, obs: np.ndarray) -> list[Detection]:
-    """The valid detections of an observation as (id, (4, 2) corners)."""
-    b = layout.decode(obs)
-    corners = b["tag_corners"].reshape(-1, 4, 2)
-    return [
-        (round(float(b["tag_id"][k])), corners[k].copy())
-        for k in range(b["tag_valid"].size)
-        if b["tag_valid"][k] > 0.5
-    ]
-
-
 class FiducialLocalizationEnv(RobotEnv):
     """Localize a camera-IMU rig against AprilTags (thesis Paper VII).
 
@@ -534,7 +479,7 @@ class FiducialLocalizationEnv(RobotEnv):
     are seen, the largest in the image are kept) appear only in the step the frame
     arrives; the other steps have ``frame_new = 0`` and empty slots. Corners are in
     OpenCV pixel coordinates (pinhole, ``nominal_model().camera_matrix``), in the order of
-    ``fiducial_tags.tag_corners``. ``decode_detections`` turns a slot block back into a
+    ``nocgym.tags.tag_corners``. ``nocgym.tags.decode_detections`` turns a slot block back into a
     list. The IMU measures the specific force and rate of the rig's IMU frame with white
     noise, a random-walk bias and a turn-on bias (profile).
 
@@ -627,7 +572,7 @@ class FiducialLocalizationEnv(RobotEnv):
         self.episode_seconds = self.duration
         self.weights = (position_weight, attitude_weight, velocity_weight)
         self.missing_penalty, self.success_rms = missing_penalty, success_rms
-        self.obs_layout = ObsLayout(HEAD_BLOCKS + detection_blocks(max_tags))
+        self.obs_layout = ObsLayout(IMU_HEAD_BLOCKS + detection_blocks(max_tags))
         name = profile if isinstance(profile, str) else getattr(profile, "name", "nominal")
         base = CAMERA_PRESETS.get(name, CAMERA_PRESETS["nominal"])
         if isinstance(camera, dict):
@@ -960,9 +905,6 @@ REGISTRATIONS = {
 __all__ = [
     "CAMERA_PRESETS",
     "FiducialLocalizationEnv",
-    "FiducialNominalModel",
     "RigTrajectory",
-    "decode_detections",
     "random_trajectory",
-    "tag_corners",
 ]

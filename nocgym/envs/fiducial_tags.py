@@ -1,10 +1,7 @@
 """AprilTag 36h11 tags: the layouts of thesis Paper VII's datasets, textures, detection.
 
-A tag frame T has its origin at the centre of the printed square, x to the right and y
-up in the printed image, z out of the printed face. Its corners, in the order every
-detector here reports them (OpenCV aruco's order: top-left, top-right, bottom-right,
-bottom-left of the printed image), are ``tag_corners(size)``. ``size`` is the side of
-the black square; a white margin of one cell surrounds it on the print.
+Tag frames, corner order and ids are ``nocgym.tags``'s. A white margin of one cell
+surrounds the black square on the print.
 
 Two detectors turn the scene into detections (id, four corner pixels):
 
@@ -28,18 +25,12 @@ import cv2
 import mujoco
 import numpy as np
 
-TAG_FAMILY = "36h11"
-TAG_IDS = 587  # ids in the AprilTag 36h11 family
+from nocgym.tags import TAG_IDS, Detection, tag_corners
+
 TAG_GROUP = 2  # MuJoCo geom group of the tags: rays for occlusion skip it
 PAPER = 0.002  # m, a printed tag's face above the surface it is stuck on
 _CELLS = 8  # 36h11: 6 x 6 data cells inside a one-cell black border
 _PIXELS_PER_CELL = 10
-
-
-def tag_corners(size: float) -> np.ndarray:
-    """(4, 3) corners of a tag of side ``size`` [m] in its frame, in detection order."""
-    h = size / 2
-    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
 
 
 def tag_texture(tag_id: int) -> np.ndarray:
@@ -323,9 +314,6 @@ class CameraModel:
         p = np.asarray(points)
         z = p[..., 2:3]
         return self.focal * p[..., :2] / z + np.array([self.cx, self.cy])
-
-
-Detection = tuple[int, np.ndarray]  # tag id, (4, 2) corner pixels in detection order
 
 
 class ModelDetector:

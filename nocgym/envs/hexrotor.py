@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import mujoco
@@ -23,6 +23,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import euler_to_quat, quat_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.rewards import tolerance
+from nocgym.specs import MOCAP_HEAD_BLOCKS, HexrotorNominalModel
 
 # Spec sheet of the Firefly: ethz-asl/rotors_simulator firefly.xacro (robot-facts.md §2).
 BODY_MASS = 1.5  # kg, without rotors
@@ -139,55 +140,6 @@ def allocation_matrix() -> np.ndarray:
 
 MASS, INERTIA, COM_HEIGHT = mass_properties()
 HOVER_SPEED = math.sqrt(MASS * GRAVITY / (6 * K_N))  # rad/s
-
-
-@dataclass(frozen=True)
-class HexrotorNominalModel:
-    """Spec sheet of the Firefly and of its configured hardware, for controllers.
-
-    Frames: world z up (gravity -z); body x forward (between rotors 1 and 6), y left,
-    z up along the rotor axes. ``allocation`` (4 x 6) maps rotor thrusts f_i = k_n w_i^2
-    [N] to the collective thrust and body moments [T, Mx, My, Mz] (N, N m)::
-
-        T  = sum f_i
-        Mx = sum  l sin(a_i) f_i
-        My = sum -l cos(a_i) f_i
-        Mz = sum -s_i k_m f_i        (s_i = +1 for a counter-clockwise rotor)
-
-    with arm length l and azimuth a_i; ``allocation_pinv`` (6 x 4) is its Moore-Penrose
-    pseudo-inverse, so ``w = sqrt(pinv @ [T, M] / k_n)`` gives rotor speeds for a wrench.
-    """
-
-    mass: float  # kg, body and rotors
-    inertia: tuple[float, float, float]  # kg m^2, about the CoM, body axes
-    arm_length: float  # m
-    rotor_azimuths: tuple[float, ...]  # rad, from body x towards body y
-    rotor_spins: tuple[int, ...]  # +1 counter-clockwise seen from above
-    k_n: float  # N s^2/rad^2
-    k_m: float  # m
-    tau_rise: float  # s, rotor speed time constant when speeding up (0: no lag)
-    tau_fall: float  # s, when slowing down
-    speed_limits: tuple[float, float]  # rad/s
-    hover_speed: float  # rad/s, nominal mass
-    gravity: float  # m/s^2
-    physics_dt: float  # s
-    control_dt: float  # s
-    mocap_rate: float  # Hz
-    gyro_rate: float  # Hz
-    mocap_latency: float  # s, middle of the profile's latency range
-    action_mode: str
-    allocation: np.ndarray = field(compare=False, repr=False)
-    allocation_pinv: np.ndarray = field(compare=False, repr=False)
-
-    def rotor_speeds(self, wrench: np.ndarray) -> np.ndarray:
-        """Rotor speeds [rad/s] for [T, Mx, My, Mz], thrusts clipped to what rotors give."""
-        f = np.clip(self.allocation_pinv @ wrench, 0.0, self.k_n * self.speed_limits[1] ** 2)
-        return np.sqrt(f / self.k_n)
-
-    def wrench(self, speeds: np.ndarray) -> np.ndarray:
-        """[T, Mx, My, Mz] (N, N m) of rotor speeds [rad/s]."""
-        w = np.asarray(speeds)
-        return self.allocation @ (self.k_n * w * np.abs(w))
 
 
 # -- MJCF -----------------------------------------------------------------------------------
@@ -365,14 +317,6 @@ def build_mjcf(windows: Sequence[Window] = ()) -> str:
 
 
 # -- envs -----------------------------------------------------------------------------------
-COMMON_BLOCKS: list[tuple] = [
-    ("position", 3, "m", "world", "motion-capture position of the body frame"),
-    ("quat", 4, "-", "world<-body", "motion-capture attitude (w, x, y, z), normalised"),
-    ("gyro", 3, "rad/s", "body", "gyro angular velocity"),
-    ("time", 1, "s", "", "time since the episode started"),
-]
-
-
 class HexrotorEnv(RobotEnv):
     """The AscTec Firefly hexrotor (thesis Paper I); base of the hexrotor task envs.
 
@@ -457,7 +401,7 @@ class HexrotorEnv(RobotEnv):
     task_blocks: ClassVar[list[tuple]] = []
     # What a variant with other sensors changes: the head of the observation, the policy
     # rate, the model (``_build_xml``) and the sensor channels (``_sensor_blocks``).
-    head_blocks: ClassVar[list[tuple]] = COMMON_BLOCKS
+    head_blocks: ClassVar[list[tuple]] = MOCAP_HEAD_BLOCKS
     control_hz: ClassVar[int] = CONTROL_HZ
 
     def __init__(

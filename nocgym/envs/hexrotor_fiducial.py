@@ -4,21 +4,19 @@ AprilTags, the policy estimating its own state (thesis Paper VII used in Paper I
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import fields, replace
 from typing import Any, ClassVar
 
 import numpy as np
 
 from nocgym.envs.fiducial import (
     CAMERA_PRESETS,
-    HEAD_BLOCKS,
     MAX_TAGS,
     DetectionWriter,
-    FiducialNominalModel,
     detection_blocks,
     tag_elements,
 )
-from nocgym.envs.fiducial_tags import TAG_FAMILY, CameraModel, ModelDetector, Tag, TagLayout
+from nocgym.envs.fiducial_tags import CameraModel, ModelDetector, Tag, TagLayout
 from nocgym.envs.hexrotor import (
     GRAVITY,
     HOVER_SECONDS,
@@ -26,12 +24,17 @@ from nocgym.envs.hexrotor import (
     K_N,
     PHYSICS_HZ,
     HexrotorHoverEnv,
-    HexrotorNominalModel,
     build_mjcf,
 )
 from nocgym.envs.registration import Registration
 from nocgym.geometry import matrix_to_quat
 from nocgym.sim import HardwareProfile
+from nocgym.specs import (
+    IMU_HEAD_BLOCKS,
+    FiducialNominalModel,
+    HexrotorFiducialNominalModel,
+)
+from nocgym.tags import TAG_FAMILY
 
 CONTROL_HZ = 200  # the IMU rate: one IMU sample per policy step
 # Camera under the hull looking down, the top of the image towards the nose.
@@ -53,13 +56,6 @@ def hover_layout() -> TagLayout:
         "hover_floor", tags, 0, (), ((-1.0, -1.0, 0.5), (1.0, 1.0, 2.0)), "table",
         "25 surveyed tags in a 5 x 5 grid, 0.45 m apart, on the floor",
     )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class HexrotorFiducialNominalModel(HexrotorNominalModel):
-    """The Firefly's spec sheet and that of its camera-IMU rig (``rig``)."""
-
-    rig: FiducialNominalModel | None = None
 
 
 class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
@@ -95,7 +91,7 @@ class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
 
     robot = "hexrotor_fiducial"
     control_hz: ClassVar[int] = CONTROL_HZ
-    head_blocks: ClassVar[list[tuple]] = HEAD_BLOCKS
+    head_blocks: ClassVar[list[tuple]] = IMU_HEAD_BLOCKS
     task_blocks: ClassVar[list[tuple]] = [
         *HexrotorHoverEnv.task_blocks,
         *detection_blocks(MAX_TAGS),

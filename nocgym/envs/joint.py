@@ -11,7 +11,6 @@ are simulated; ``nocgym.analysis`` computes that gain margin and this env confir
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,6 +19,7 @@ from dm_control import mjcf
 from nocgym.envs.registration import Registration
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.rewards import tolerance
+from nocgym.specs import JointNominalModel
 
 MASS = 0.7  # kg, Paper VI
 FORCE_LIMIT = 150.0  # N; HyQ's joint torque limit, applied to this joint's command
@@ -95,19 +95,6 @@ def build_mjcf() -> str:
     root.sensor.add("jointvel", name="velocity", joint="slide")
     root.sensor.add("actuatorfrc", name="force", actuator="force")
     return root.to_xml_string()
-
-
-@dataclass(frozen=True)
-class JointNominalModel:
-    """Spec sheet of the joint, for controllers."""
-
-    mass: float  # kg
-    force_limit: float  # N
-    physics_dt: float  # s
-    control_dt: float  # s
-    action_mode: str
-    actuator: dict[str, Any]  # the profile's nominal actuator: type, wn, zeta, delay
-    pd_gains: tuple[float, float]  # embedded PD gains of the position modes (N/m, N s/m)
 
 
 class JointEnv(RobotEnv):

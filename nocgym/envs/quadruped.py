@@ -13,7 +13,7 @@ flags. The task envs share all of it and differ in task blocks, rewards and epis
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import mujoco
@@ -25,6 +25,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import quat_tilt, quat_yaw
 from nocgym.geometry import wrap_angle as _wrap
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
+from nocgym.specs import QuadrupedNominalModel
 
 TASKS = ("stand", "trot", "squat_jump", "walk_to")
 LEGS = assets.LEGS
@@ -99,43 +100,6 @@ JUMP_WINDOW = 0.15  # s, half-width of the take-off window the jump reward looks
 GOAL_AHEAD = 2.0  # m, WalkTo goal in front of the start (Paper II)
 TROT_SHARE = 0.3  # Trot success: share of steps on exactly one diagonal pair of feet
 INITIAL_OFFSET = 0.01  # rad, largest initial offset of each joint from the standing pose
-
-
-@dataclass(frozen=True)
-class QuadrupedNominalModel:
-    """Spec sheet of a quadruped: what a controller needs to build its own model.
-
-    ``urdf`` is the file the simulated robot was generated from: build the pinocchio
-    model with ``pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())`` (or
-    ``nocgym.assets.quadrupeds.pinocchio_model(robot)``). Joints and ``foot_frames``
-    follow pinocchio's order (LF, LH, RF, RH; HAA, HFE, KFE). The free-flyer state of
-    the observation is pinocchio's: base position in the world, quaternion (w, x, y, z)
-    base to world, linear and angular velocity in the base frame.
-    """
-
-    robot: str
-    urdf: str
-    joint_names: tuple[str, ...]
-    foot_frames: tuple[str, ...]
-    foot_radius: float  # m
-    total_mass: float  # kg
-    standing_pose: tuple[float, ...]  # rad
-    standing_height: float  # m, base height with the feet on flat ground
-    torque_limit: float  # N m, command bound
-    effort_limit: float  # N m, the profile's actuator saturation
-    velocity_limit: float  # rad/s
-    trot_frequency: float  # Hz, the robot's trotting gait (the Trot tasks' and the MPC's)
-    position_lower: tuple[float, ...]  # rad
-    position_upper: tuple[float, ...]  # rad
-    kp: float  # N m/rad, the low-level PD of the position modes
-    kd: float  # N m s/rad
-    gravity: float  # m/s^2
-    floor_friction: float
-    physics_dt: float  # s
-    control_dt: float  # s
-    action_mode: str
-    actuator: dict[str, Any]  # the profile's actuator model: type, wn, zeta, delay, stiffness
-    mjcf: str = field(repr=False)
 
 
 class QuadrupedEnv(RobotEnv):
@@ -510,11 +474,9 @@ class QuadrupedEnv(RobotEnv):
 
     def _standing_torques(self) -> np.ndarray:
         """Joint torques that hold the standing pose on four feet (pinocchio, nominal)."""
-        from nocgym.controllers.standing import gravity_compensation
-
         model = assets.pinocchio_model(self.facts.robot)
         q = np.r_[0.0, 0.0, self.standing_height, 0.0, 0.0, 0.0, 1.0, self.facts.standing_pose]
-        return gravity_compensation(model, model.createData(), q, self.foot_frames)
+        return assets.gravity_compensation(model, model.createData(), q, self.foot_frames)
 
     @property
     def foot_frames(self) -> tuple[str, ...]:

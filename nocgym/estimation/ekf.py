@@ -60,8 +60,8 @@ from filterpy.kalman import ExtendedKalmanFilter
 from scipy.linalg import cho_factor, cho_solve
 from scipy.stats import chi2
 
-from nocgym.envs.fiducial_tags import TAG_IDS, tag_corners
 from nocgym.geometry import cross, skew, so3_exp
+from nocgym.tags import TAG_IDS, tag_corners
 
 logger = logging.getLogger("nocgym.estimation")
 

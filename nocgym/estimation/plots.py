@@ -81,7 +81,9 @@ def plot_record(
 
 
 def main(argv: list[str] | None = None) -> int:
-    from nocgym.envs.fiducial import FiducialLocalizationEnv
+    import gymnasium as gym
+
+    import nocgym  # noqa: F401  (registers the envs)
     from nocgym.estimation.metrics import run_localization, summary
     from nocgym.estimation.policy import FiducialEKFPolicy, VisionOnlyPolicy
 
@@ -92,7 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--out", required=True, help="PNG file to write")
     args = p.parse_args(argv)
-    env = FiducialLocalizationEnv(layout=args.layout, profile=args.profile, duration=args.duration)
+    env = gym.make(  # the env truncates itself at its layout's duration: no TimeLimit
+        "nocgym/Fiducial-Localization-v0",
+        max_episode_steps=-1,
+        layout=args.layout,
+        profile=args.profile,
+        duration=args.duration,
+    )
     ekf = FiducialEKFPolicy(env)
     rec = run_localization(env, ekf, args.seed)
     base = run_localization(env, VisionOnlyPolicy(env), args.seed)

@@ -8,11 +8,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from nocgym.envs.fiducial import decode_detections
 from nocgym.estimation.ekf import EKFConfig, FiducialEKF
 from nocgym.estimation.vision import VisionOnlyEstimator
 from nocgym.geometry import matrix_to_quat
 from nocgym.sim import ObsLayout
+from nocgym.specs import MOCAP_HEAD_BLOCKS
+from nocgym.tags import decode_detections
 
 NO_ESTIMATE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
@@ -140,8 +141,6 @@ class MocapView:
     def __init__(
         self, env: gym.Env, head: list[tuple] | None = None, robot: str = "hexrotor"
     ) -> None:
-        from nocgym.envs.hexrotor import COMMON_BLOCKS
-
         u = env.unwrapped
         self._env = u
         self.unwrapped = self
@@ -149,7 +148,7 @@ class MocapView:
         own = {"accel", "gyro", "time", "frame_new", "tag_count", "tag_valid", "tag_id"}
         own.add("tag_corners")
         self.task_blocks = [b for b in u.obs_layout if b.name not in own]
-        blocks = [*(head or COMMON_BLOCKS)]
+        blocks = [*(head or MOCAP_HEAD_BLOCKS)]
         blocks += [(b.name, b.size, b.unit, b.frame, b.description) for b in self.task_blocks]
         self.obs_layout = ObsLayout(blocks)
         self.action_space = u.action_space

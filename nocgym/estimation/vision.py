@@ -13,8 +13,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from nocgym.envs.fiducial_tags import tag_corners
 from nocgym.estimation.ekf import tag_pnp
+from nocgym.tags import tag_corners
 
 
 class VisionOnlyEstimator:

@@ -32,8 +32,8 @@ from nocgym.geometry import (
 )
 
 if TYPE_CHECKING:
-    from nocgym.envs.ballbot import BallbotNominalModel
     from nocgym.sim import ObsLayout
+    from nocgym.specs import BallbotNominalModel
 
 NX, NU, NP = 2 * NQ, 3, len(PARAMETERS)
 

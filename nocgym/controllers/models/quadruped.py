@@ -24,7 +24,7 @@ from nocgym.controllers import _nmpc
 from nocgym.geometry import quat_to_euler
 
 if TYPE_CHECKING:
-    from nocgym.envs.quadruped import QuadrupedNominalModel
+    from nocgym.specs import QuadrupedNominalModel
 
 NJ = 12
 NQ = 6 + NJ

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from nocgym.assets.quadrupeds import gravity_compensation
 from nocgym.controllers.models.quadruped import (
     NQ,
     YAW,
@@ -35,7 +36,6 @@ from nocgym.controllers.models.quadruped import (
 )
 from nocgym.controllers.mpc.tasks import Plan
 from nocgym.controllers.ocp import Waypoint
-from nocgym.controllers.standing import gravity_compensation
 from nocgym.geometry import wrap_angle
 
 # Trot pairs (pinocchio's foot order LF, LH, RF, RH): the env's gait clock has LF and RH
