@@ -30,6 +30,8 @@ import numpy as np
 import pinocchio as pin
 from dm_control import mjcf
 
+from nocgym.sim.scene import add_scene
+
 ASSETS = Path(__file__).parent
 PHYSICS_DT = 0.001  # s, written into the files; the env sets its own rate
 GRAVITY = 9.81  # m/s^2
@@ -233,41 +235,27 @@ def build_mjcf(robot: str) -> str:
     root.option.timestep = PHYSICS_DT
     root.option.gravity = [0, 0, -GRAVITY]
     root.option.integrator = "implicitfast"
-    root.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
     root.visual.map.znear = 0.01
-    root.asset.add(
-        "texture",
-        name="sky",
-        type="skybox",
-        builtin="gradient",
-        width=256,
-        height=256,
-        rgb1=[0.55, 0.7, 0.85],
-        rgb2=[0.95, 0.97, 1.0],
-    )
-    root.asset.add(
-        "texture",
-        name="grid",
-        type="2d",
-        builtin="checker",
-        width=512,
-        height=512,
-        rgb1=[0.6, 0.62, 0.66],
-        rgb2=[0.45, 0.47, 0.52],
-    )
-    root.asset.add("material", name="grid", texture="grid", texrepeat=[10, 10])
-    world = root.worldbody
-    world.add("light", name="top", pos=[0, 0, 6], dir=[0, 0, -1], cutoff=70, diffuse=[0.6] * 3)
-    world.add(
-        "geom",
-        name="floor",
-        type="plane",
-        size=[10, 10, 0.1],
-        material="grid",
+    add_scene(
+        root,
+        floor_size=10,
+        checker=([0.6, 0.62, 0.66], [0.45, 0.47, 0.52]),
+        checker_pixels=512,
+        repeat=10,
+        sky=([0.55, 0.7, 0.85], [0.95, 0.97, 1.0]),
+        light={
+            "name": "top",
+            "pos": [0, 0, 6],
+            "dir": [0, 0, -1],
+            "cutoff": 70,
+            "diffuse": [0.6] * 3,
+        },
+        ambient=[0.35, 0.35, 0.35],
+        diffuse=[0.4, 0.4, 0.4],
         friction=list(FLOOR_FRICTION),
         **GROUND_COLLISION,
     )
+    world = root.worldbody
     # The plank that is pushed under one foot in the Stand task; the env keeps it below
     # the floor until then.
     plank = world.add("body", name="plank", mocap=True, pos=[0, 0, -1])

@@ -24,6 +24,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw, wrap_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
 from nocgym.sim.rewards import tolerance
+from nocgym.sim.scene import add_scene
 from nocgym.specs import BallbotNominalModel
 
 # -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
@@ -91,30 +92,26 @@ def build_mjcf() -> str:
     root.option.integrator = "implicitfast"
     root.option.cone = "elliptic"
     root.option.impratio = 10  # stiff friction: no creep of the resting ball
-    root.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
     root.visual.map.znear = 0.01
-    root.asset.add(
-        "texture",
-        name="sky",
-        type="skybox",
-        builtin="gradient",
-        width=256,
-        height=256,
-        rgb1=[0.55, 0.7, 0.85],
-        rgb2=[0.95, 0.97, 1.0],
+    add_scene(
+        root,
+        floor_size=4,
+        checker=([0.6, 0.62, 0.66], [0.45, 0.47, 0.52]),
+        checker_pixels=512,
+        sky=([0.55, 0.7, 0.85], [0.95, 0.97, 1.0]),
+        light={
+            "name": "top",
+            "pos": [0, 0, 5],
+            "dir": [0, 0, -1],
+            "cutoff": 60,
+            "diffuse": [0.6] * 3,
+        },
+        ambient=[0.35, 0.35, 0.35],
+        diffuse=[0.4, 0.4, 0.4],
+        friction=list(FLOOR_FRICTION),
+        solref=list(CONTACT_SOLREF),
+        condim=6,
     )
-    root.asset.add(
-        "texture",
-        name="grid",
-        type="2d",
-        builtin="checker",
-        width=512,
-        height=512,
-        rgb1=[0.6, 0.62, 0.66],
-        rgb2=[0.45, 0.47, 0.52],
-    )
-    root.asset.add("material", name="grid", texture="grid", texrepeat=[8, 8])
     root.asset.add(
         "texture",
         name="ball",
@@ -127,17 +124,6 @@ def build_mjcf() -> str:
     )
     root.asset.add("material", name="ball", texture="ball")
     world = root.worldbody
-    world.add("light", name="top", pos=[0, 0, 5], dir=[0, 0, -1], cutoff=60, diffuse=[0.6] * 3)
-    world.add(
-        "geom",
-        name="floor",
-        type="plane",
-        size=[4, 4, 0.1],
-        material="grid",
-        friction=list(FLOOR_FRICTION),
-        solref=list(CONTACT_SOLREF),
-        condim=6,
-    )
     # Sees the robot and every GoTo goal (within 1.5 m of the start).
     # Looks down 30 deg from the -y side; the env moves it to frame the robot and the goal.
     world.add(

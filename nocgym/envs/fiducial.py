@@ -36,6 +36,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import cross, matrix_to_quat, so3_exp, so3_log
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.actions import ActionScaling
+from nocgym.sim.scene import add_scene
 from nocgym.specs import IMU_HEAD_BLOCKS, FiducialNominalModel
 from nocgym.tags import TAG_FAMILY, Detection
 
@@ -251,17 +252,18 @@ def build_mjcf(layout: TagLayout, camera: CameraModel) -> str:
     root.option.integrator = "Euler"
     g = getattr(root.visual, "global")
     g.offwidth, g.offheight = max(1280, camera.width), max(960, camera.height)
-    root.visual.headlight.ambient = [0.55, 0.55, 0.55]
-    root.visual.headlight.diffuse = [0.45, 0.45, 0.45]
-    root.asset.add(
-        "texture", name="grid", type="2d", builtin="checker", width=256, height=256,
-        rgb1=[0.42, 0.44, 0.46], rgb2=[0.36, 0.38, 0.4],
-    )  # fmt: skip
-    root.asset.add("material", name="grid", texture="grid", texrepeat=[10, 10])
+    add_scene(
+        root,
+        floor_size=20,
+        checker=([0.42, 0.44, 0.46], [0.36, 0.38, 0.4]),
+        repeat=10,
+        light={"name": "sun", "pos": [0, 0, 6], "dir": [0.1, 0.2, -1], "diffuse": [0.5] * 3},
+        ambient=[0.55, 0.55, 0.55],
+        diffuse=[0.45, 0.45, 0.45],
+        contype=0,
+        conaffinity=0,
+    )
     world = root.worldbody
-    world.add("light", name="sun", pos=[0, 0, 6], dir=[0.1, 0.2, -1], diffuse=[0.5, 0.5, 0.5])
-    world.add("geom", name="floor", type="plane", size=[20, 20, 0.1], material="grid",
-              contype=0, conaffinity=0)  # fmt: skip
     pos, target = layout.camera_view
     f = np.asarray(target, dtype=float) - pos
     f /= np.linalg.norm(f)

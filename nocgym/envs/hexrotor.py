@@ -23,6 +23,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import euler_to_quat, quat_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.rewards import tolerance
+from nocgym.sim.scene import add_scene
 from nocgym.specs import MOCAP_HEAD_BLOCKS, HexrotorNominalModel
 
 # Spec sheet of the Firefly: ethz-asl/rotors_simulator firefly.xacro (robot-facts.md §2).
@@ -226,25 +227,21 @@ def build_mjcf(windows: Sequence[Window] = ()) -> str:
     root.option.timestep = 1.0 / PHYSICS_HZ
     root.option.gravity = [0, 0, -GRAVITY]
     root.option.integrator = "Euler"
-    root.visual.headlight.ambient = [0.45, 0.45, 0.45]
-    root.visual.headlight.diffuse = [0.5, 0.5, 0.5]
     getattr(root.visual, "global").offwidth = 1280
     getattr(root.visual, "global").offheight = 960
-    root.asset.add(
-        "texture", name="sky", type="skybox", builtin="gradient", rgb1=[0.55, 0.65, 0.8],
-        rgb2=[0.15, 0.18, 0.25], width=64, height=64,
-    )  # fmt: skip
-    root.asset.add(
-        "texture", name="grid", type="2d", builtin="checker", width=256, height=256,
-        rgb1=[0.32, 0.36, 0.4], rgb2=[0.24, 0.27, 0.3],
-    )  # fmt: skip
-    root.asset.add("material", name="grid", texture="grid", texrepeat=[8, 8])
+    add_scene(
+        root,
+        floor_size=5,
+        checker=([0.32, 0.36, 0.4], [0.24, 0.27, 0.3]),
+        sky=([0.55, 0.65, 0.8], [0.15, 0.18, 0.25]),
+        sky_pixels=64,
+        light={"name": "sun", "pos": [0, 0, 4], "dir": [0.2, 0.1, -1], "diffuse": [0.6] * 3},
+        ambient=[0.45, 0.45, 0.45],
+        diffuse=[0.5, 0.5, 0.5],
+        contype=0,
+        conaffinity=1,
+    )
     world = root.worldbody
-    world.add("light", name="sun", pos=[0, 0, 4], dir=[0.2, 0.1, -1], diffuse=[0.6, 0.6, 0.6])
-    world.add(
-        "geom", name="floor", type="plane", size=[5, 5, 0.1], material="grid",
-        contype=0, conaffinity=1,
-    )  # fmt: skip
     cameras = {  # name: (position, looking at)
         "hover": ([-1.7, -1.4, 1.6], [0.0, 0.0, 1.15]),
         "arena": ([-3.4, -3.4, 2.6], [0.0, 0.0, 1.0]),

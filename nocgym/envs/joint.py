@@ -19,6 +19,7 @@ from dm_control import mjcf
 from nocgym.envs.registration import Registration
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv
 from nocgym.sim.rewards import tolerance
+from nocgym.sim.scene import add_scene
 from nocgym.specs import JointNominalModel
 
 MASS = 0.7  # kg, Paper VI
@@ -34,29 +35,16 @@ def build_mjcf() -> str:
     root.option.timestep = 1.0 / PHYSICS_HZ
     root.option.gravity = [0, 0, -9.81]
     root.option.integrator = "Euler"
-    root.visual.headlight.ambient = [0.5, 0.5, 0.5]
-    root.asset.add(
-        "texture",
-        name="grid",
-        type="2d",
-        builtin="checker",
-        width=256,
-        height=256,
-        rgb1=[0.2, 0.3, 0.4],
-        rgb2=[0.1, 0.15, 0.2],
-    )
-    root.asset.add("material", name="grid", texture="grid", texrepeat=[8, 8])
-    world = root.worldbody
-    world.add("light", name="top", pos=[0, 0, 2], dir=[0, 0, -1])
-    world.add(
-        "geom",
-        name="floor",
-        type="plane",
-        size=[1, 1, 0.1],
-        material="grid",
+    add_scene(
+        root,
+        floor_size=1,
+        checker=([0.2, 0.3, 0.4], [0.1, 0.15, 0.2]),
+        light={"name": "top", "pos": [0, 0, 2], "dir": [0, 0, -1]},
+        ambient=[0.5, 0.5, 0.5],
         contype=0,
         conaffinity=0,
     )
+    world = root.worldbody
     world.add(
         "geom",
         name="rail",
