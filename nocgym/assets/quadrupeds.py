@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from dm_control import mjcf
 
-from nocgym.sim.scene import add_scene
+from nocgym.sim.scene import BRIGHT_ROOM, add_scene
 
 ASSETS = Path(__file__).parent
 PHYSICS_DT = 0.001  # s, written into the files; the env sets its own rate
@@ -238,11 +238,9 @@ def build_mjcf(robot: str) -> str:
     root.visual.map.znear = 0.01
     add_scene(
         root,
+        **BRIGHT_ROOM,
         floor_size=10,
-        checker=([0.6, 0.62, 0.66], [0.45, 0.47, 0.52]),
-        checker_pixels=512,
         repeat=10,
-        sky=([0.55, 0.7, 0.85], [0.95, 0.97, 1.0]),
         light={
             "name": "top",
             "pos": [0, 0, 6],
@@ -250,8 +248,6 @@ def build_mjcf(robot: str) -> str:
             "cutoff": 70,
             "diffuse": [0.6] * 3,
         },
-        ambient=[0.35, 0.35, 0.35],
-        diffuse=[0.4, 0.4, 0.4],
         friction=list(FLOOR_FRICTION),
         **GROUND_COLLISION,
     )

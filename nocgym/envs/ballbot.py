@@ -24,7 +24,7 @@ from nocgym.envs.registration import Registration
 from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw, wrap_angle
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
 from nocgym.sim.rewards import tolerance
-from nocgym.sim.scene import add_scene
+from nocgym.sim.scene import BRIGHT_ROOM, add_scene
 from nocgym.specs import BallbotNominalModel
 
 # -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
@@ -95,10 +95,8 @@ def build_mjcf() -> str:
     root.visual.map.znear = 0.01
     add_scene(
         root,
+        **BRIGHT_ROOM,
         floor_size=4,
-        checker=([0.6, 0.62, 0.66], [0.45, 0.47, 0.52]),
-        checker_pixels=512,
-        sky=([0.55, 0.7, 0.85], [0.95, 0.97, 1.0]),
         light={
             "name": "top",
             "pos": [0, 0, 5],
@@ -106,8 +104,6 @@ def build_mjcf() -> str:
             "cutoff": 60,
             "diffuse": [0.6] * 3,
         },
-        ambient=[0.35, 0.35, 0.35],
-        diffuse=[0.4, 0.4, 0.4],
         friction=list(FLOOR_FRICTION),
         solref=list(CONTACT_SOLREF),
         condim=6,

@@ -11,6 +11,15 @@ from dm_control import mjcf
 
 Colour = Sequence[float]
 
+# The look of the ballbot's and the quadrupeds' rooms: a pale floor under a blue sky.
+BRIGHT_ROOM: dict[str, Any] = {
+    "checker": ([0.6, 0.62, 0.66], [0.45, 0.47, 0.52]),
+    "checker_pixels": 512,
+    "sky": ([0.55, 0.7, 0.85], [0.95, 0.97, 1.0]),
+    "ambient": [0.35, 0.35, 0.35],
+    "diffuse": [0.4, 0.4, 0.4],
+}
+
 
 def add_scene(
     root: mjcf.RootElement,
@@ -33,27 +42,17 @@ def add_scene(
     root.visual.headlight.ambient = list(ambient)
     if diffuse is not None:
         root.visual.headlight.diffuse = list(diffuse)
-    if sky is not None:
+
+    def texture(name: str, kind: str, builtin: str, pixels: int, colours: tuple) -> None:
+        rgb1, rgb2 = (list(c) for c in colours)
         root.asset.add(
-            "texture",
-            name="sky",
-            type="skybox",
-            builtin="gradient",
-            width=sky_pixels,
-            height=sky_pixels,
-            rgb1=list(sky[0]),
-            rgb2=list(sky[1]),
-        )
-    root.asset.add(
-        "texture",
-        name="grid",
-        type="2d",
-        builtin="checker",
-        width=checker_pixels,
-        height=checker_pixels,
-        rgb1=list(checker[0]),
-        rgb2=list(checker[1]),
-    )
+            "texture", name=name, type=kind, builtin=builtin, width=pixels, height=pixels,
+            rgb1=rgb1, rgb2=rgb2,
+        )  # fmt: skip
+
+    if sky is not None:
+        texture("sky", "skybox", "gradient", sky_pixels, sky)
+    texture("grid", "2d", "checker", checker_pixels, checker)
     root.asset.add("material", name="grid", texture="grid", texrepeat=[repeat, repeat])
     root.worldbody.add("light", **light)
     return root.worldbody.add(
