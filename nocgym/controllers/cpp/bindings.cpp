@@ -369,19 +369,8 @@ PYBIND11_MODULE(_nmpc, m) {
       .def(
           "time_jacobian",
           [](const ModelBase& self, const VectorXd& x, const VectorXd& u, int repeats) {
-            if (repeats < 1) throw std::invalid_argument("repeats must be >= 1");
-            MatrixXd A(self.nx(), self.nx()), B(self.nx(), self.nu());
-            self.jacobian_dyn(x, u, A, B);  // checks the sizes once
             py::gil_scoped_release release;
-            const auto t0 = std::chrono::steady_clock::now();
-            double sink = 0;
-            for (int i = 0; i < repeats; ++i) {
-              self.jacobian_dyn(x, u, A, B);
-              sink += A(0, 0);
-            }
-            const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-                                 .count();
-            return sink == sink ? t / repeats : t / repeats;
+            return self.time_jacobian(x, u, repeats);
           },
           py::arg("x"), py::arg("u"), py::arg("repeats") = 1000,
           "Seconds per Jacobian evaluation in compiled code (for the derivative benchmark).");

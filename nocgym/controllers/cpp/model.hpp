@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <chrono>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -29,6 +30,9 @@ struct ModelBase {
                             MatrixXd& B) const = 0;
   // Called before a solver evaluates the model from n threads at once.
   virtual void reserve_threads(int n) const { (void)n; }
+  // Seconds per Jacobian evaluation at (x, u), timed over `repeats` calls as the solvers
+  // make them (fixed sizes, no conversion): for the derivative benchmark.
+  virtual double time_jacobian(const VectorXd& x, const VectorXd& u, int repeats) const = 0;
   // Jacobians by central differences instead of the analytic ones (for comparison).
   bool finite_differences = false;
   double fd_step = 1e-6;
@@ -88,6 +92,23 @@ struct Model : ModelBase {
       up[i] = u[i];
       B.col(i) = (fp - fm) / (2 * h);
     }
+  }
+
+  double time_jacobian(const VectorXd& x, const VectorXd& u, int repeats) const override {
+    check(x, u);
+    if (repeats < 1) throw std::invalid_argument("repeats must be >= 1");
+    const X xf(x);
+    const U uf(u);
+    MatA A(nx(), nx());
+    MatB B(nx(), nu());
+    double sink = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < repeats; ++i) {
+      jacobian(xf, uf, A, B);
+      sink += A(0, 0);  // keeps the calls
+    }
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return sink == sink ? t / repeats : t / repeats;
   }
 
   VectorXd flow_dyn(const VectorXd& x, const VectorXd& u) const override {
