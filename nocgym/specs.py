@@ -76,6 +76,7 @@ class BallbotNominalModel:
     actuator: dict[str, Any]  # the profile's wheel torque loop: type, tau, delay [s]
     tilt_filter_time: float  # s, accelerometer time constant of the onboard tilt filter
     fall_tilt: float  # rad, lean at which an episode ends
+    task: str  # the env's task: balance, goto or joystick (its MPC cost is ballbot-TASK)
     mjcf: str = field(repr=False)
 
 
@@ -152,6 +153,7 @@ class QuadrupedNominalModel:
     effort_limit: float  # N m, the profile's actuator saturation
     velocity_limit: float  # rad/s
     trot_frequency: float  # Hz, the robot's trotting gait (the Trot tasks' and the MPC's)
+    task: str  # the env's task: stand, trot, walk_to or squat_jump
     position_lower: tuple[float, ...]  # rad
     position_upper: tuple[float, ...]  # rad
     kp: float  # N m/rad, the low-level PD of the position modes

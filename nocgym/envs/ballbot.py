@@ -775,6 +775,7 @@ class BallbotEnv(RobotEnv):
             actuator={"type": act.type, "tau": act.tau_rise, "delay": act.delay.min},
             tilt_filter_time=self.tilt_filter_time,
             fall_tilt=FALL_TILT,
+            task=self.task,
             mjcf=self.xml,
         )
 

@@ -809,6 +809,7 @@ class QuadrupedEnv(RobotEnv):
             effort_limit=min(act.bounds[1], -act.bounds[0]),
             velocity_limit=self.facts.velocity_limit,
             trot_frequency=self.facts.trot_frequency,
+            task=self.task,
             position_lower=self._lower,
             position_upper=self._upper,
             kp=self.kp,

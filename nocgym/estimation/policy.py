@@ -135,16 +135,13 @@ class VisionOnlyPolicy:
 class MocapView:
     """An env as a motion-capture controller sees it: the head blocks it expects
     (``head``, by default the hexrotor's position, quat, gyro, time), then the env's task
-    blocks; the env's actions, spec sheet and ``robot`` name. Controllers (the cascade,
-    ``MPCPolicy``) are built on it as on an env."""
+    blocks; the env's actions and spec sheet. Controllers (the cascade, ``MPCPolicy``)
+    are built on it as on an env."""
 
-    def __init__(
-        self, env: gym.Env, head: list[tuple] | None = None, robot: str = "hexrotor"
-    ) -> None:
+    def __init__(self, env: gym.Env, head: list[tuple] | None = None) -> None:
         u = env.unwrapped
         self._env = u
         self.unwrapped = self
-        self.robot = robot  # the vehicle model a controller picks for the view
         own = {"accel", "gyro", "time", "frame_new", "tag_count", "tag_valid", "tag_id"}
         own.add("tag_corners")
         self.task_blocks = [b for b in u.obs_layout if b.name not in own]

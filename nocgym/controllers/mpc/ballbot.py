@@ -42,7 +42,7 @@ class BallbotTask:
         spec = env.nominal_model()
         if spec.action_mode != "torque":
             raise ValueError("the ballbot MPC commands wheel torques: use action_mode='torque'")
-        self.cost_name = f"ballbot-{env.task}"
+        self.cost_name = f"ballbot-{spec.task}"
         self.spec = spec
         self._rigid = _nmpc.BallbotModel(ballbot_parameters(spec))
         self.model = self._rigid

@@ -65,7 +65,7 @@ class QuadrupedTask:
                 "action_mode='pd_ff'"
             )
         self.spec = spec
-        self.kind = env.task
+        self.kind = spec.task
         self.cost_name = f"{spec.robot}-{self.kind.replace('_', '-')}"
         self.slices = {b.name: b.slice for b in env.obs_layout}
         self.dt = spec.control_dt

@@ -96,12 +96,13 @@ def main(argv: list[str] | None = None) -> int:
     import nocgym
     from nocgym.controllers.mpc import MPCPolicy, plots
     from nocgym.io import write_json_atomic
+    from nocgym.specs import QuadrupedNominalModel
 
     if args.env_id not in nocgym.ENVS:
         parser.error(f"unknown env id {args.env_id!r}; known: {', '.join(sorted(nocgym.ENVS))}")
     try:
         env = gym.make(args.env_id, profile=args.profile)
-        if getattr(env.unwrapped, "robot", "") in ("hyq", "anymal"):  # torques and targets
+        if isinstance(env.unwrapped.nominal_model(), QuadrupedNominalModel):  # pd_ff
             env.close()
             env = gym.make(args.env_id, profile=args.profile, action_mode="pd_ff")
         policy = MPCPolicy(env, cost=args.cost, method=args.method, record=True)

@@ -31,6 +31,13 @@ from nocgym.controllers.mpc.disturbance import (
 )
 from nocgym.controllers.ocp import Waypoint
 from nocgym.geometry import matrix_to_euler, quat_to_euler, quat_yaw, wrap_angle
+from nocgym.specs import (
+    MOCAP_HEAD_BLOCKS,
+    BallbotNominalModel,
+    HexrotorNominalModel,
+    JointNominalModel,
+    QuadrupedNominalModel,
+)
 
 
 @dataclass
@@ -303,18 +310,28 @@ def _state(p, angles, v=(0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 
 def make_task(env: Any):
-    """The adapter of an env (its unwrapped instance)."""
-    robot = getattr(env, "robot", None)
-    if robot == "hexrotor":
-        return HexrotorTask(env)
-    if robot == "joint":
+    """The adapter of an env (its unwrapped instance, or a view with the same
+    ``nominal_model()`` and ``obs_layout``), chosen by the type of its spec sheet."""
+    spec = env.nominal_model()
+    if isinstance(spec, HexrotorNominalModel):
+        names = {b.name for b in env.obs_layout}
+        if {b[0] for b in MOCAP_HEAD_BLOCKS} <= names:
+            return HexrotorTask(env)
+        raise ValueError(
+            f"MPCPolicy has no model for {type(env).__name__}: the hexrotor MPC reads "
+            "motion capture (position, quat, gyro); fly it on an estimate with "
+            "nocgym.estimation.policy.EstimatorController"
+        )
+    if isinstance(spec, JointNominalModel):
         return JointTask(env)
-    if robot == "ballbot":
+    if isinstance(spec, BallbotNominalModel):
         from nocgym.controllers.mpc.ballbot import BallbotTask
 
         return BallbotTask(env)
-    if robot in ("hyq", "anymal"):
+    if isinstance(spec, QuadrupedNominalModel):
         from nocgym.controllers.mpc.quadruped import QuadrupedTask
 
         return QuadrupedTask(env)
-    raise ValueError(f"MPCPolicy has no model for {type(env).__name__} (robot {robot!r})")
+    raise ValueError(
+        f"MPCPolicy has no model for {type(env).__name__} (spec sheet {type(spec).__name__})"
+    )
