@@ -100,3 +100,29 @@ def test_gnms_trotting_keeps_its_preparation_and_the_reference_moves_with_the_co
     # 119 control steps of 2.5 ms at 0.3 m/s from the first plan's anchor.
     moved = float(np.linalg.norm(anchors[-1] - anchors[0]))
     assert moved == pytest.approx(0.3 * 119 * 0.0025, rel=1e-6)
+
+
+def test_swing_apexes_follow_the_envs_clock_unless_the_cost_sets_another_frequency():
+    """The env's gait clock runs at the robot's trot frequency: the apex costs follow it;
+    a cost with its own ``gait_frequency`` times them by its own clock instead."""
+    env = gym.make("nocgym/ANYmal-Trot-v0", action_mode="pd_ff", duration=0.5)
+    obs, _ = env.reset(seed=0)
+    clock = env.unwrapped.obs_layout["gait_clock"].slice
+    apex_times = {}
+    for frequency in (0.0, 2.5):
+        policy = MPCPolicy(
+            env, cost={"solver": {"threads": 1}, "task": {"gait_frequency": frequency}}
+        )
+        policy.reset()
+        task, c = policy.task, policy.config["task"]
+        task.state(obs)
+        times = []
+        for phase in (0.0, 1.0):  # two readings of the env's clock at the same time
+            o = obs.copy()
+            o[clock] = (np.sin(phase), np.cos(phase))
+            times.append([w.time for w in task._swing_waypoints(o, 0.0, 0.5, np.zeros(72), c)])
+        apex_times[frequency] = times
+    env.close()
+    follows, own = apex_times[0.0], apex_times[2.5]
+    assert follows[0] != follows[1]  # moved by the env's clock
+    assert own[0] == own[1] and len(own[0]) > 0  # its own clock: the reading does not matter

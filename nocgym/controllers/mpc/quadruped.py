@@ -250,7 +250,9 @@ class QuadrupedTask:
         """Apex costs of the swing pairs whose apex falls in (-0.1 s, span + 0.1 s)."""
         s = self.slices
         omega = 2 * math.pi * (c["gait_frequency"] or self.spec.trot_frequency)
-        if "gait_clock" in s:  # observed at the observation's time, moved on to the plan's
+        # The env's clock runs at the robot's trot frequency: another one needs its own.
+        if "gait_clock" in s and not c["gait_frequency"]:
+            # observed at the observation's time, moved on to the plan's
             sin, cos = obs[s["gait_clock"]]
             phase = math.atan2(sin, cos) + omega * (t - self._t_obs)
         else:
