@@ -544,7 +544,6 @@ class BallbotEnv(RobotEnv):
             height=height,
             camera=camera,
         )
-        self._episode_steps = round(duration / self.dt)
         L = self.obs_layout
         self._obs = np.zeros(L.size)
         self.observe_channels(
@@ -697,9 +696,6 @@ class BallbotEnv(RobotEnv):
 
     def _terminated(self) -> bool:
         return self._last[2] > FALL_TILT
-
-    def _truncated(self) -> bool:
-        return self._steps >= self._episode_steps * self.decimation
 
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
         pos_err, yaw_err, tilt = self._last

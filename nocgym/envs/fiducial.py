@@ -809,9 +809,6 @@ class FiducialLocalizationEnv(RobotEnv):
             for t in self.layout.tags
         }
 
-    def _truncated(self) -> bool:
-        return self._steps * self.physics_dt >= self.duration - 1e-9
-
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
         info["action_clipped"] = self._estimate_clipped
         info["estimate_valid"] = self._errors is not None

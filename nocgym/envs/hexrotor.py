@@ -418,7 +418,7 @@ class HexrotorEnv(RobotEnv):
     ) -> None:
         if not (duration > 0 and math.isfinite(duration)):
             raise ValueError(f"duration must be a finite time > 0 s, got {duration!r}")
-        self.episode_seconds = float(duration)
+        self.duration = self.episode_seconds = float(duration)
         self.effort_weight, self.crash_penalty = float(effort_weight), float(crash_penalty)
         self.windows = tuple(windows)
         self.obs_layout = ObsLayout(self.head_blocks + self.task_blocks)
@@ -462,7 +462,6 @@ class HexrotorEnv(RobotEnv):
         self._geom_kind = np.array([kinds.get(n.split("_")[0], 0) for n in names])
         self._energy_gain = K_M * K_N * self.physics_dt
         self._hover = np.full(6, HOVER_SPEED)
-        self._episode_steps = round(self.episode_seconds / self.physics_dt)
         names = self.obs_layout.names()
         self._quat_obs = self._obs[self.obs_layout["quat"].slice] if "quat" in names else None
         self._time_obs = self.obs_layout["time"].start
@@ -492,9 +491,6 @@ class HexrotorEnv(RobotEnv):
             "true_state": self._true_state(),
             "randomized": dict(self.randomized),
         }
-
-    def _truncated(self) -> bool:
-        return self._steps >= self._episode_steps
 
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
         info["position_error"] = self._position_error

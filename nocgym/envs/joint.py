@@ -163,7 +163,7 @@ class JointEnv(RobotEnv):
     """
 
     robot = "joint"
-    episode_seconds = 2.0
+    duration = episode_seconds = 2.0
 
     def __init__(
         self,
@@ -232,7 +232,6 @@ class JointEnv(RobotEnv):
         self._obs = np.zeros(4)
         self.observe_channels(self._obs, {n: [n] for n in ("position", "velocity", "force")})
         self._steps_per_target = max(1, round(step_interval / self.physics_dt))
-        self._episode_steps = round(self.episode_seconds / self.physics_dt)
         # Reward weights folded with their scales and dt, once.
         self._tracking_gain = tracking_weight * self.dt
         self._effort_gain = effort_weight / FORCE_LIMIT**2 * self.dt
@@ -289,9 +288,6 @@ class JointEnv(RobotEnv):
 
     def _terminated(self) -> bool:
         return abs(self._qpos.item(0)) > TRAVEL
-
-    def _truncated(self) -> bool:
-        return self._steps >= self._episode_steps
 
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
         if not (terminated or truncated):

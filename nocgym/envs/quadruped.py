@@ -380,7 +380,6 @@ class QuadrupedEnv(RobotEnv):
             height=height,
             camera=camera,
         )
-        self._episode_steps = round(duration * control_hz)
         L = self.obs_layout
         self._obs = np.zeros(L.size)
         self.observe_channels(
@@ -710,9 +709,6 @@ class QuadrupedEnv(RobotEnv):
 
     def _terminated(self) -> bool:
         return bool(self._last.get("fallen", 0.0))
-
-    def _truncated(self) -> bool:
-        return self._steps >= self._episode_steps * self.decimation
 
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
         info["orientation_error"] = self._last["tilt"]

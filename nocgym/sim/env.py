@@ -102,6 +102,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
     robot: ClassVar[str]  # presets file: nocgym/envs/profiles/<robot>.toml
     episode_seconds: ClassVar[float] = 10.0  # how far ahead pushes are scheduled
+    duration: float = math.inf  # s: the task's episode; the env truncates itself there
     # A subclass with other modes lists them here and maps them in _action_map.
     action_modes: ClassVar[tuple[str, ...]] = ACTION_MODES
     # Sensors that read the time integral of their MuJoCo sensor: an encoder's angle where
@@ -430,8 +431,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         return False
 
     def _truncated(self) -> bool:
-        """True when the task's own time is up (registration adds its step limit too)."""
-        return False
+        """True when the task's ``duration`` is up (registration adds its step limit too)."""
+        return self._steps * self.physics_dt >= self.duration - 1e-9
 
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
         """Adds task metrics to ``info``; on an episode's last step, its summary
