@@ -32,6 +32,8 @@ HEXROTOR = [
     "nocgym/Hexrotor-TwoWindow-v0",
 ]
 BALLBOT = ["nocgym/Ballbot-Balance-v0", "nocgym/Ballbot-GoTo-v0", "nocgym/Ballbot-Joystick-v0"]
+QUADRUPED = ["nocgym/HyQ-Trot-v0", "nocgym/ANYmal-Trot-v0"]  # the MPC sends pd_ff
+JOINTS = [f"{leg}_{joint}" for leg in ("LF", "LH", "RF", "RH") for joint in ("HAA", "HFE", "KFE")]
 # Cost overrides of the MPC that knows nothing of the hardware (the costs before the
 # ``[hardware]`` options): no rotor lag states, no delay compensation, no disturbance
 # estimate, the hexrotor's symplectic Euler.
@@ -60,6 +62,14 @@ ELEMENTS = {
         ("pushes", ["pushes"]),
     ],
 }
+ELEMENTS["hyq"] = ELEMENTS["anymal"] = [
+    ("drive loop and delay", ["actuator", "setpoint_delay"]),
+    ("IMU", ["sensors.imu_gyro", "sensors.imu_accel"]),
+    ("base estimate", [f"sensors.base_{k}" for k in ("pos", "quat", "linvel", "angvel")]),
+    ("joint sensors", [f"sensors.{j}_{k}" for j in JOINTS for k in ("pos", "vel", "torque")]),
+    ("mass/inertia/friction mismatch", ["randomize"]),
+    ("pushes", ["pushes"]),
+]
 
 
 def harsh_table(robot: str) -> dict[str, Any]:
@@ -87,13 +97,20 @@ def element_profiles(robot: str) -> dict[str, Any]:
     for name, keys in ELEMENTS[robot]:
         table: dict[str, Any] = {"extends": "nominal"}
         for key in keys:
-            _put(table, key, _get(harsh, key))
-        out[f"nominal + {name}"] = table
+            try:
+                _put(table, key, _get(harsh, key))
+            except KeyError:  # not in this robot's harsh preset
+                continue
+        if len(table) > 1:
+            out[f"nominal + {name}"] = table
     return out
 
 
 def _robot(env_id: str) -> str:
-    return "hexrotor" if "Hexrotor" in env_id else "ballbot"
+    for robot in ("hexrotor", "ballbot", "hyq", "anymal"):
+        if robot in env_id.lower():
+            return robot
+    raise ValueError(f"no harsh-profile ablation for {env_id}")
 
 
 # -- episodes in worker processes ---------------------------------------------------------
@@ -112,7 +129,8 @@ def _episode(job: tuple[str, str, Any, Any, int]) -> dict[str, Any]:
         for old in _CACHE.values():
             old[0].close()
         _CACHE.clear()
-        env = gym.make(env_id, profile=profile)
+        quadruped = _robot(env_id) in ("hyq", "anymal")
+        env = gym.make(env_id, profile=profile, **({"action_mode": "pd_ff"} if quadruped else {}))
         _CACHE[key] = (env, MPCPolicy(env, cost=cost))
     env, policy = _CACHE[key]
     start = time.perf_counter()
@@ -178,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m benchmarks.mpc_harsh", description=__doc__)
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--robots", default="hexrotor,ballbot")
+    p.add_argument("--robots", default="hexrotor,ballbot", help="of hexrotor,ballbot,hyq,anymal")
     p.add_argument("--envs", default="", help="comma-separated env ids (default: all)")
     p.add_argument("--ablation", action="store_true",
                    help="also nominal + each harsh element, and harsh and nominal")
@@ -189,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     from nocgym.io import write_json_atomic
 
     robots = args.robots.split(",")
-    envs = [e for e in HEXROTOR + BALLBOT if _robot(e) in robots]
+    envs = [e for e in HEXROTOR + BALLBOT + QUADRUPED if _robot(e) in robots]
     if args.envs:
         envs = [e for e in envs if e in args.envs.split(",")]
     cases = []
