@@ -171,7 +171,7 @@ struct BiasedModel : Model<NX, NU> {
   }
   void position_rate(const X& x, const U& u, X& xd, MatA* A, MatB* B) const override {
     inner->position_rate(x, u, xd, A, B);
-    xd += bias;
+    xd.head(nq()) += bias.head(nq());  // the only rows a position rate defines
   }
 };
 
