@@ -71,7 +71,7 @@ def test_reward_is_the_sum_of_its_terms():
         terms = [v for key, v in info.items() if key.startswith("reward_")]
         assert len(terms) == 2
         assert reward == pytest.approx(sum(terms))
-        assert 0 < info["reward_tracking"] <= env.tracking_weight * env.dt  # bounded, dense
+        assert 0 < info["reward_tracking"] <= env.task.tracking_weight * env.dt  # bounded, dense
         assert info["reward_effort"] <= 0
 
 
@@ -82,7 +82,7 @@ def test_observation_layout_decodes_the_observation():
     assert layout.size == env.observation_space.shape[0]
     assert all(block.unit for block in layout)
     blocks = layout.decode(obs)
-    assert blocks["target"][0] == np.float32(env.targets[0])
+    assert blocks["target"][0] == np.float32(env.task.targets[0])
     assert blocks["position"][0] == 0.0
 
 
@@ -323,8 +323,11 @@ def test_episode_summary_scores_every_hold():
         obs, _, terminated, truncated, info = env.step(policy.act(obs))
         assert truncated == (step == 1999) and not terminated
     assert info["is_success"] and info["failure"] == ""
-    assert 0 < info["worst_settle_error"] < 0.005 and 0 < info["tracking_rmse"] < 0.05
-    assert 0 < info["max_force"] <= 150.0 and info["energy"] > 0
+    out = info["outcome"]
+    assert 0 < out["worst_settle_error"] < 0.005 and 0 < out["tracking_rmse"] < 0.05
+    assert out["task_error_metric"] == "tracking_rmse"
+    assert out["task_error"] == out["tracking_rmse"]
+    assert 0 < out["max_force"] <= 150.0 and out["energy"] > 0
     unstable = JointEnv(action_units="physical", profile="starleth")
     from nocgym.controllers import JointPD
 

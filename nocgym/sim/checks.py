@@ -117,6 +117,10 @@ def checked_init(init: Callable[..., None]) -> Callable[..., None]:
     """Wraps an env's ``__init__`` so that ``check_arguments`` runs on its arguments first."""
     signature = inspect.signature(init)
     owner = init.__qualname__.split(".")[0]
+    # Keywords an env passes on (to its task) are checked as its own arguments.
+    passed_on = [
+        p.name for p in signature.parameters.values() if p.kind is inspect.Parameter.VAR_KEYWORD
+    ]
 
     @functools.wraps(init)
     def wrapper(self: Any, *args: Any, **kwargs: Any) -> None:
@@ -124,7 +128,10 @@ def checked_init(init: Callable[..., None]) -> Callable[..., None]:
             bound = signature.bind(self, *args, **kwargs)
         except TypeError as e:
             raise TypeError(f"{owner}: {e}") from None
-        check_arguments(owner, {k: v for k, v in bound.arguments.items() if k != "kwargs"})
+        arguments = dict(bound.arguments)
+        for name in passed_on:
+            arguments.update(arguments.pop(name, {}))
+        check_arguments(owner, arguments)
         for k, v in bound.arguments.items():
             bound.arguments[k] = _plain(v) if k != "self" else v
         init(*bound.args, **bound.kwargs)

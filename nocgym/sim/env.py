@@ -15,16 +15,20 @@ One ``step(action)`` is, in order (DESIGN.md, "The env step"):
 8. the task reads the delayed measurements into the observation, reward terms and
    termination (it never steps physics).
 
-A subclass supplies the model, the task hooks (``_reset_task``, ``_observation``,
-``_reward_terms``, ``_terminated``, ``_true_state``), ``obs_layout`` and
-``nominal_model()``; the hardware comes from a profile (see ``nocgym.sim.profile``).
-Observations are float32 vectors (``observation_space``), actions float32 boxes.
+A subclass is a robot: it supplies the model, the actuation, the sensor channels of its
+observation blocks (``observe_channels``), named state accessors and ``nominal_model()``.
+It runs one ``nocgym.sim.task.Task``, which brings the observation blocks after the
+robot's, the initial state, the reward terms, the failure rule and the metrics; the env
+owns the observation buffer (``self._obs``), truncation at ``task.duration`` and the
+outcome. The hardware comes from a profile (see ``nocgym.sim.profile``). Observations are
+float32 vectors (``observation_space``), actions float32 boxes.
 
 The last step of every episode (terminated or truncated) reports it the same way in
-every env: ``info["is_success"]`` (bool), ``info["failure"]`` (``""`` on success, else
-the reason) and ``info["outcome"]``, a dict of the episode's metrics (numbers, bools,
-strings, small dicts of them) that repeats ``is_success`` and ``failure``. A task fills it with
-``_report_outcome``; benchmarks read only ``outcome``.
+every env (``OUTCOME_SCHEMA``): ``info["is_success"]`` (bool), ``info["failure"]``
+(``""`` on success, else the reason) and ``info["outcome"]``, a dict of the episode's
+metrics (numbers, bools, strings, small dicts of them) that repeats ``is_success`` and
+``failure`` and names the task's headline error: ``task_error`` (its value) and
+``task_error_metric`` (which metric it is). Benchmarks read only ``outcome``.
 """
 
 from __future__ import annotations
@@ -48,8 +52,11 @@ from nocgym.sim.disturbances import ParameterRandomizer, WindState
 from nocgym.sim.hardware import Delay, SensorModel
 from nocgym.sim.layout import ObsLayout
 from nocgym.sim.profile import HardwareProfile, Presets, load_presets
+from nocgym.sim.task import Task
 
 ACTION_MODES = ("torque", "position", "pd_ff")
+# The keys every episode's outcome has, whatever the task (its metrics follow them).
+OUTCOME_SCHEMA = ("is_success", "failure", "task_error", "task_error_metric")
 
 
 @functools.cache
@@ -109,6 +116,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     # MuJoCo offers only the velocity (a wheel on a ball joint has no angle to read).
     integrated_sensors: ClassVar[frozenset[str]] = frozenset()
     obs_layout: ObsLayout
+    task: Task = Task()  # what an env that defines its task in its own hooks runs: nothing
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         # Every env's constructor arguments pass the common checks (finite, bounded,
@@ -129,6 +137,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         action_low: np.ndarray,
         action_high: np.ndarray,
         profile: str | dict[str, Any] | HardwareProfile,
+        task: Task | None = None,
         action_units: str = "normalized",
         action_nominal: np.ndarray | None = None,
         render_mode: str | None = None,
@@ -149,6 +158,11 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array'")
         self.physics_dt = physics_dt
         self.decimation = decimation
+        if task is not None:
+            self.task = task
+            self.duration = task.duration
+        self._bound_task: Task | None = None
+        self._failure = ""
         self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
         self.action_mode = action_mode
         self.render_mode = render_mode
@@ -181,6 +195,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = gym.spaces.Box(
             -big, big, shape=(self.obs_layout.size,), dtype=np.float32
         )
+        self._obs = np.zeros(self.obs_layout.size)  # the robot's channels, then the task's
         self._step_limit: int | None = None  # a TimeLimit's, told by LimitAware
 
         na = len(self._actuation)
@@ -243,6 +258,10 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         rng = self.np_random
         mujoco.mj_resetData(self.model, self.data)
+        task = self.task
+        if isinstance(task, Task) and self._bound_task is not task:
+            task.bind(self)  # once the robot is whole: its accessors exist
+            self._bound_task = task
         self.randomized = self._randomizer.apply(rng)
         self._reset_task(rng, options or {})
         mujoco.mj_forward(self.model, self.data)
@@ -396,9 +415,12 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             f"{type(self).__name__} must map action_mode {self.action_mode!r}"
         )
 
-    # -- hooks for the task -------------------------------------------------------------
+    # -- hooks: the robot's, and the task's through them -----------------------------------
+    # A robot that runs a ``Task`` (``self.task``) leaves the task's hooks to it; the older
+    # envs that define tasks in the class override them.
     def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
         """Sets the initial state in ``self.data`` and draws the task (goals, schedules)."""
+        self.task.reset(rng, options)
 
     def _initial_actuation(self) -> tuple[np.ndarray, np.ndarray]:
         """What the hardware was doing before t = 0, as (command rows, actuator outputs).
@@ -415,28 +437,60 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         return command, np.zeros(len(self._actuation))
 
     def _before_physics(self) -> None:
-        """Per control step task update before physics runs (e.g. moving targets)."""
+        """Per control step update before physics runs (e.g. moving targets)."""
+        self.task.before_physics()
+
+    def _observe_robot(self, obs: np.ndarray) -> None:
+        """Writes the robot's blocks that no sensor channel fills (estimates, filters)."""
 
     def _observation(self) -> np.ndarray:
-        raise NotImplementedError
+        """The observation buffer: channels (written by the loop), robot, then task blocks."""
+        self._observe_robot(self._obs)
+        self.task.observe(self._obs)
+        return self._obs
 
     def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
         """Signed reward terms named ``reward_*``; the reward is their sum, ``info`` has each.
 
         Returns a new dict every call: it becomes the step's ``info``.
         """
-        raise NotImplementedError
+        return self.task.reward_terms(action)
 
     def _terminated(self) -> bool:
-        return False
+        self._failure = self.task.failure()
+        return bool(self._failure)
 
     def _truncated(self) -> bool:
         """True when the task's ``duration`` is up (registration adds its step limit too)."""
         return self._steps * self.physics_dt >= self.duration - 1e-9
 
     def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
-        """Adds task metrics to ``info``; on an episode's last step, its summary
-        (through ``_report_outcome``)."""
+        """Adds task metrics to ``info``; on an episode's last step, its outcome."""
+        self.task.step_info(info)
+        if terminated or truncated:
+            self._report_outcome(info, self._episode_outcome(terminated, info))
+
+    def _episode_outcome(self, terminated: bool, info: dict[str, Any]) -> dict[str, Any]:
+        """The task's metrics under the outcome schema, with the episode's failure.
+
+        A diverged simulation fails as ``"diverged"``; a terminated episode with the
+        task's failure; one that ran its course with the task's verdict on its metrics.
+        """
+        task = self.task
+        metrics = task.metrics()
+        if info.get("diverged"):
+            failure = "diverged"
+        elif terminated:
+            failure = self._failure
+        else:
+            failure = task.verdict(metrics)
+        return {
+            "is_success": failure == "",
+            "failure": failure,
+            "task_error": metrics[task.task_error],
+            "task_error_metric": task.task_error,
+            **metrics,
+        }
 
     @staticmethod
     def _report_outcome(info: dict[str, Any], outcome: dict[str, Any]) -> None:
@@ -452,8 +506,13 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _before_render(self) -> None:
         """Places things that only matter on screen (cameras, markers) before a frame."""
+        self.task.show()
 
     def _true_state(self) -> dict[str, Any]:
+        """The simulator's state of the robot, then the task's (``info["true_state"]``)."""
+        return {**self._robot_state(), **self.task.true_state()}
+
+    def _robot_state(self) -> dict[str, Any]:
         raise NotImplementedError
 
     def nominal_model(self) -> Any:
