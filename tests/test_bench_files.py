@@ -85,6 +85,11 @@ def test_a_line_that_is_not_a_whole_record_names_the_file_and_line(tmp_path, who
         ({"measured": {"policy_stats": [1]}}, r"measured\.policy_stats must be a table"),
         ({"lag": {"mean_physics_steps": "7"}}, "lag must be a table of numbers or null"),
         ({"outcome": {"tracking_rmse": "0.1"}}, r"outcome\.tracking_rmse must be a number"),
+        ({"outcome": {"task_error_metric": "rmse"}}, r"outcome\.task_error_metric 'rmse' names no"),
+        (
+            {"outcome": {"rmse": "1", "task_error": 1.0, "task_error_metric": "rmse"}},
+            r"outcome\.rmse must be a number",
+        ),
     ],
 )
 def test_a_record_with_a_field_of_the_wrong_type_is_refused(tmp_path, whole, change, message):

@@ -105,8 +105,13 @@ def test_an_asynchronous_solver_s_plan_delays_reach_its_row_and_its_note():
     recs = [record("mpc-async", s, 1.0, True) for s in range(3)]
     for i, r in enumerate(recs):
         r["measured"]["policy_stats"] = {
-            "method": "gnms", "solve_time_median": 1e-3, "solve_time_p95": 2e-3, "failures": 0,
-            "mode": "asynchronous", "plan_delay_mean": 1e-3 * (i + 1), "plan_delay_max": 0.01 * i,
+            "method": "gnms",
+            "solve_time_median": 1e-3,
+            "solve_time_p95": 2e-3,
+            "failures": 0,
+            "mode": "asynchronous",
+            "plan_delay_mean": 1e-3 * (i + 1),
+            "plan_delay_max": 0.01 * i,
         }
     (row,) = aggregate(recs)
     assert row.solver["mode"] == "asynchronous"
@@ -114,3 +119,20 @@ def test_an_asynchronous_solver_s_plan_delays_reach_its_row_and_its_note():
     assert row.solver["plan_delay_max_s"] == pytest.approx(0.02)
     assert "plans in effect 2.00 ms after their start" in _policy_note(row, None)
     assert "at most 20.0 ms" in _policy_note(row, None)
+
+
+def test_the_task_error_is_the_metric_the_outcomes_name():
+    recs = [record(p, s, 1.0, True) for p in ("zero", "reference") for s in range(2)]
+    for r, err in zip(recs, (0.4, 0.2, 0.3, 0.1), strict=True):
+        r["outcome"] |= {
+            "settle_error": err,
+            "task_error": err,
+            "task_error_metric": "settle_error",
+        }
+    rows = {r.policy: r for r in aggregate(recs)}
+    # The named metric wins over the legacy names the records also have.
+    assert rows["zero"].task_error_name == "settle_error"
+    assert rows["zero"].task_error.value == pytest.approx(0.3)
+    recs[0]["outcome"]["task_error_metric"] = "tracking_rmse"
+    with pytest.raises(ValueError, match="different task errors"):
+        aggregate(recs)

@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from nocgym.io import write_text_atomic
+from nocgym.sim.task import Task
 
 
 def _bounds(low: np.ndarray, high: np.ndarray) -> str:
@@ -40,6 +41,8 @@ def env_page(env_id: str, frames: Path | None, videos: dict[str, Path] | None = 
     u = env.unwrapped
     space = u.action_space
     doc = inspect.getdoc(type(u)) or ""
+    task = u.task if isinstance(u.task, Task) else None
+    task_doc = inspect.getdoc(type(task)) if task is not None else None
     lines = [
         f"# {env_id}",
         "",
@@ -73,10 +76,18 @@ def env_page(env_id: str, frames: Path | None, videos: dict[str, Path] | None = 
         "",
         "## Documentation (the class docstring)",
         "",
-        re.sub(r"^(#+) ", r"\1## ", doc, flags=re.MULTILINE),  # under this page's headings
+        _nested(doc),
     ]
+    if task_doc:
+        where = f"{type(task).__module__}:{type(task).__name__}"
+        lines += ["", f"## The task: `{task.name}` (`{where}`)", "", _nested(task_doc)]
     env.close()
     return "\n".join(lines) + "\n"
+
+
+def _nested(doc: str) -> str:
+    """A docstring's headings one level down, under this page's."""
+    return re.sub(r"^(#+) ", r"\1## ", doc, flags=re.MULTILINE)
 
 
 PICTURES = Path("docs/img")  # strips and animated pictures (``nocgym video docs/img``)

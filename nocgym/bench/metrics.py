@@ -23,8 +23,11 @@ import numpy as np
 from scipy import stats
 
 CONFIDENCE = 0.95
-# The first of these that an env's outcomes have is its task error on the leaderboard.
-TASK_ERRORS = ("tracking_rmse", "position_rms", "final_position_error", "worst_settle_error")
+# Every outcome names its task error (``task_error_metric``); records written before it
+# did are read by the first of these metrics they have.
+LEGACY_TASK_ERRORS = (
+    "tracking_rmse", "position_rms", "final_position_error", "worst_settle_error",
+)  # fmt: skip
 
 
 def iqm(values: Iterable[float], axis: int | None = None) -> Any:
@@ -164,8 +167,15 @@ def _solver(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def task_error_name(records: list[dict[str, Any]]) -> str | None:
-    keys = set().union(*(r.get("outcome", {}).keys() for r in records)) if records else set()
-    return next((k for k in TASK_ERRORS if k in keys), None)
+    """The metric the outcomes of one env's records name as their task error."""
+    outcomes = [r.get("outcome", {}) for r in records]
+    named = {o["task_error_metric"] for o in outcomes if "task_error_metric" in o}
+    if len(named) > 1:
+        raise ValueError(f"records of one env name different task errors: {sorted(named)}")
+    if named:
+        return named.pop()
+    keys = set().union(*(o.keys() for o in outcomes))
+    return next((k for k in LEGACY_TASK_ERRORS if k in keys), None)
 
 
 def aggregate(records: Iterable[dict[str, Any]]) -> list[Row]:

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from nocgym.bench.metrics import TASK_ERRORS
+from nocgym.bench.metrics import LEGACY_TASK_ERRORS
 
 SCHEMA = 1  # the record format that this version writes and reads
 _NUMBER = (int, float)
@@ -72,9 +72,11 @@ _OPTIONAL: dict[str, tuple[str, Any]] = {
     "versions": ("a table", lambda v: isinstance(v, dict)),
     "hardware": (
         "a table with string profile and sha256",
-        lambda v: isinstance(v, dict)
-        and isinstance(v.get("profile"), str)
-        and isinstance(v.get("sha256"), str),
+        lambda v: (
+            isinstance(v, dict)
+            and isinstance(v.get("profile"), str)
+            and isinstance(v.get("sha256"), str)
+        ),
     ),
     "lag": ("a table of numbers or null", lambda v: v is None or _numbers(v)),
 }
@@ -108,8 +110,12 @@ def check_record(record: Any, where: str) -> dict[str, Any]:
         value = record["measured"].get(key)
         if value is not None and not ok(value):
             raise ValueError(f"{where}: measured.{key} must be {what}, got {value!r}")
-    for key in TASK_ERRORS:  # what the leaderboard averages of the outcome
-        value = record["outcome"].get(key)
+    outcome = record["outcome"]
+    metric = outcome.get("task_error_metric")
+    if metric is not None and not (isinstance(metric, str) and metric in outcome):
+        raise ValueError(f"{where}: outcome.task_error_metric {metric!r} names no outcome key")
+    for key in ("task_error", metric, *LEGACY_TASK_ERRORS):  # what the leaderboard averages
+        value = outcome.get(key) if key else None
         if value is not None and not _is_number(value):
             raise ValueError(f"{where}: outcome.{key} must be a number, got {value!r}")
     return record
