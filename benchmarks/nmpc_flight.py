@@ -21,7 +21,7 @@ import numpy as np
 
 import nocgym
 from nocgym.controllers.mpc import MPCPolicy
-from nocgym.controllers.mpc.tasks import Plan
+from nocgym.controllers.mpc.adapter import Plan
 from nocgym.controllers.ocp import OptimalControlProblem, Solution
 
 ENV_ID = "nocgym/Hexrotor-Window-v0"

@@ -17,6 +17,8 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from nocgym.geometry import cross, quat_to_matrix, quat_yaw, so3_exp, so3_log, wrap_angle
+from nocgym.sim.layout import ObsLayout
+from nocgym.specs import HexrotorNominalModel
 
 Knot = tuple[float, np.ndarray, np.ndarray, np.ndarray]  # time, position, velocity, accel
 
@@ -92,14 +94,14 @@ class MocapEstimator:
 
     def __init__(
         self,
-        env: gym.Env,
+        layout: ObsLayout,
+        spec: HexrotorNominalModel,
         acceleration_noise: float = 2.0,
         position_noise: float = 0.001,
         attitude_correction: float = 0.3,
     ) -> None:
-        u = env.unwrapped
-        self.model = m = u.nominal_model()
-        self._slices = {b.name: b.slice for b in u.obs_layout}
+        self.model = m = spec
+        self._slices = {b.name: b.slice for b in layout}
         self.k_att = attitude_correction
         self.dt = dt = m.control_dt
         self.g = np.array([0.0, 0.0, m.gravity])
@@ -210,7 +212,7 @@ class HexrotorCascade:
         self.max_tilt, self.cruise_speed = max_tilt, cruise_speed
         self.roll_through, self.swing_time, self.lead = roll_through, swing_time, feedforward_lead
         self.estimator = MocapEstimator(
-            env, acceleration_noise, position_noise, attitude_correction
+            layout, m, acceleration_noise, position_noise, attitude_correction
         )
         self.dt = m.control_dt
         self.J = np.array(m.inertia)

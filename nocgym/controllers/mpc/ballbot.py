@@ -16,9 +16,11 @@ import numpy as np
 
 from nocgym.controllers import _nmpc
 from nocgym.controllers.models.ballbot import ballbot_parameters, state_from_observation
+from nocgym.controllers.mpc.adapter import Plan
 from nocgym.controllers.mpc.disturbance import AccelerationObserver, CommandHistory, predict_over
-from nocgym.controllers.mpc.tasks import Plan
 from nocgym.geometry import wrap_angle
+from nocgym.sim.layout import ObsLayout
+from nocgym.specs import BallbotNominalModel
 
 
 class BallbotTask:
@@ -37,9 +39,9 @@ class BallbotTask:
     """
 
     angles = (4,)
+    feedback = True
 
-    def __init__(self, env: Any) -> None:
-        spec = env.nominal_model()
+    def __init__(self, layout: ObsLayout, spec: BallbotNominalModel) -> None:
         if spec.action_mode != "torque":
             raise ValueError("the ballbot MPC commands wheel torques: use action_mode='torque'")
         self.cost_name = f"ballbot-{spec.task}"
@@ -48,7 +50,7 @@ class BallbotTask:
         self.model = self._rigid
         self.nominal_input = np.zeros(3)
         self.input_limits = (np.full(3, -spec.torque_limit), np.full(3, spec.torque_limit))
-        self.layout = env.obs_layout
+        self.layout = layout
         self.dt = spec.control_dt
         self.configure({})
 
@@ -93,8 +95,10 @@ class BallbotTask:
         if self.observer is not None:
             a = None  # the model's mean acceleration over the last step, without the bias
             if self._x_last is not None:
-                a = 0.5 * (self._rigid.flow(self._x_last, self._u_last)[5:]
-                           + self._rigid.flow(x, self._u_last)[5:])
+                a = 0.5 * (
+                    self._rigid.flow(self._x_last, self._u_last)[5:]
+                    + self._rigid.flow(x, self._u_last)[5:]
+                )
             bias = np.zeros(10)
             bias[5:] = self.observer.update(x[5:], a)
             self._biased.bias = bias

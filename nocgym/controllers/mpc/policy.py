@@ -31,8 +31,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from nocgym.controllers.mpc.adapter import Plan
 from nocgym.controllers.mpc.config import load_cost, solver_settings
-from nocgym.controllers.mpc.tasks import Plan, make_task
+from nocgym.controllers.mpc.tasks import make_task
 from nocgym.controllers.ocp import OptimalControlProblem, Solution
 
 
@@ -132,10 +133,9 @@ class MPCPolicy:
             env = gym.make(env)
         base = env.unwrapped
         self._scaling = base.action_scaling  # the plan is physical; the env's units may not be
-        self.task = make_task(base)
+        self.task = make_task(base.obs_layout, base.nominal_model())
         self.config = cfg = load_cost(self.task.cost_name, cost)
-        if hasattr(self.task, "configure"):  # a model that takes the cost file's parameters
-            self.task.configure(cfg)
+        self.task.configure(cfg)
         self.control_dt = base.dt
         self.settings = st = solver_settings(cfg, self.control_dt, method)
         self.method = st.method
@@ -325,8 +325,15 @@ class MPCPolicy:
         if due:
             self.failures += 1
             self.solves.append(
-                SolveRecord(t, 0.0, 0, float("nan"), False,
-                            f"error: observation rejected: {why}", self.horizon * self.node_dt)
+                SolveRecord(
+                    t,
+                    0.0,
+                    0,
+                    float("nan"),
+                    False,
+                    f"error: observation rejected: {why}",
+                    self.horizon * self.node_dt,
+                )
             )
         self._steps += 1
         if x is None:  # nothing known yet: the nominal input, the task is told nothing
@@ -439,7 +446,7 @@ class MPCPolicy:
     def _control(self, x: np.ndarray, t: float) -> np.ndarray:
         lo, hi = self.task.input_limits
         u = None
-        if self.solution is not None and not getattr(self.task, "feedback", True):
+        if self.solution is not None and not self.task.feedback:
             u = self.solution.inputs[self.solution.node(t - self._t_solve)]
         elif self.solution is not None:
             u = self.solution.control(t - self._t_solve, x)
@@ -502,8 +509,10 @@ def _same_plan(a: Plan, b: Plan) -> bool:
         and close(a.goal, b.goal)
         and len(a.waypoints) == len(b.waypoints)
         and all(
-            close(w.time, v.time) and close(w.state, v.state)
-            and close(w.weight, v.weight) and w.spread == v.spread
+            close(w.time, v.time)
+            and close(w.state, v.state)
+            and close(w.weight, v.weight)
+            and w.spread == v.spread
             for w, v in zip(a.waypoints, b.waypoints, strict=True)
         )
     )

@@ -34,9 +34,11 @@ from nocgym.controllers.models.quadruped import (
     quadruped_model,
     state_of,
 )
-from nocgym.controllers.mpc.tasks import Plan
+from nocgym.controllers.mpc.adapter import Plan
 from nocgym.controllers.ocp import Waypoint
 from nocgym.geometry import wrap_angle
+from nocgym.sim.layout import ObsLayout
+from nocgym.specs import QuadrupedNominalModel
 
 # Trot pairs (pinocchio's foot order LF, LH, RF, RH): the env's gait clock has LF and RH
 # in stance while cos(phase) > 0, so they swing around phase pi, LH and RF around 0.
@@ -57,8 +59,9 @@ class QuadrupedTask:
 
     angles = (YAW,)
 
-    def __init__(self, env: Any) -> None:
-        spec = env.nominal_model()
+    feedback = True  # the cost file's ``feedback`` may turn it off
+
+    def __init__(self, layout: ObsLayout, spec: QuadrupedNominalModel) -> None:
         if spec.action_mode != "pd_ff":
             raise ValueError(
                 "the quadruped MPC sends torques and joint targets: make the env with "
@@ -67,7 +70,7 @@ class QuadrupedTask:
         self.spec = spec
         self.kind = spec.task
         self.cost_name = f"{spec.robot}-{self.kind.replace('_', '-')}"
-        self.slices = {b.name: b.slice for b in env.obs_layout}
+        self.slices = {b.name: b.slice for b in layout}
         self.dt = spec.control_dt
         self.pose = np.array(spec.standing_pose)
         self._pin = pin.buildModelFromUrdf(spec.urdf, pin.JointModelFreeFlyer())

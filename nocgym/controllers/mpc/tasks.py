@@ -1,36 +1,19 @@
-"""What ``MPCPolicy`` needs to know about each robot family: its model, how to read the
-state out of an observation, how a task's observed blocks become a cost, and how model
-inputs become env actions.
+"""The ``MPCPolicy`` adapter of each robot family, chosen by the type of its spec sheet.
 
-A task adapter has ``cost_name`` (its published cost file), ``model``,
-``nominal_input``, ``input_limits``, ``angles`` (state indices that are angles),
-``reset()``, ``state(obs) -> (x, t)``, ``skip()`` (a control step whose observation the
-policy rejected: advance the clock and estimators without it), ``replan(obs) -> bool``
-(the task changed),
-``plan(obs, t, horizon, dt, config) -> Plan``, ``command(u)`` (tell the estimator what
-was sent) and ``action(u, planned) -> env action`` (``planned``: the state the plan
-expects when the action applies, or None). Optional: ``configure(config)`` (a model
-built from the cost file) and ``feedback = False`` (send the plan's feedforward only).
+An adapter (``nocgym.controllers.mpc.adapter.TaskAdapter``) knows a family's model, how
+to read the state out of an observation, how a task's observed blocks become a cost, and
+how model inputs become env actions. It is built from what a control engineer has: the
+observation layout and the spec sheet.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from nocgym.controllers import _nmpc
-from nocgym.controllers.hexrotor import MocapEstimator, task_of
-from nocgym.controllers.mpc.disturbance import (
-    AccelerationObserver,
-    CommandHistory,
-    RotorLag,
-    predict_over,
-)
-from nocgym.controllers.ocp import Waypoint
-from nocgym.geometry import matrix_to_euler, quat_to_euler, quat_yaw, wrap_angle
+from nocgym.controllers.mpc.adapter import Plan, TaskAdapter
+from nocgym.controllers.mpc.hexrotor import HexrotorTask
+from nocgym.controllers.mpc.joint import JointTask
+from nocgym.sim.layout import ObsLayout
 from nocgym.specs import (
     MOCAP_HEAD_BLOCKS,
     BallbotNominalModel,
@@ -39,299 +22,27 @@ from nocgym.specs import (
     QuadrupedNominalModel,
 )
 
-
-@dataclass
-class Plan:
-    """The cost of one solve: references, waypoints (times from the solve) and the goal
-    whose LQR gives the terminal cost and the fallback law."""
-
-    x_ref: np.ndarray  # (nx,) or (N + 1, nx)
-    u_ref: np.ndarray  # (nu,) or (N, nu)
-    goal: np.ndarray
-    goal_input: np.ndarray
-    waypoints: list[Waypoint] = field(default_factory=list)
-    new_goal: bool = False  # the task changed: restart from the LQR, not the old plan
+__all__ = ["HexrotorTask", "JointTask", "Plan", "TaskAdapter", "make_task"]
 
 
-class HexrotorTask:
-    """Firefly tasks: Hover, GoTo, Window and TwoWindow (thesis Paper I).
-
-    State ``[p, roll, pitch, yaw, v, w]`` (world position and velocity, Z-Y-X angles,
-    body rates), inputs the six rotor thrusts [N] (eq. 3.7); the action is the rotor
-    speed ``sqrt(f / k_n)``. The state comes from ``MocapEstimator`` and the gyro.
-
-    What the MPC knows, from ``nominal_model()`` and the cost file's ``[hardware]``
-    table: the nominal mass, inertia and rotor allocation; the rotor speed lag
-    (``tau_rise``, ``tau_fall``) and the motion-capture latency (the middle of its range:
-    the estimator predicts over it). With ``actuator_lag`` the rotor thrusts that act are
-    six more states (``ActuatorLagModel``, a first-order thrust lag with the mean of the
-    rise and fall constants), the estimator tracks them open loop from the commands at
-    the physics rate (with both constants), and is fed those thrusts instead of the
-    commanded ones. With ``disturbance``
-    an ``AccelerationObserver`` estimates a constant world-frame acceleration from the
-    velocity prediction error, and the model adds it (``BiasedModelHexrotor``). With
-    ``command_delay`` > 0 the start state is carried over that many seconds with the
-    commands in flight.
-    What it does not know: the true mass and inertia (a payload: seen only as the
-    disturbance), the wind, each episode's own latency and command delay within their
-    ranges, lost frames (seen as repeats) and the lag acting on speed, not thrust.
-    """
-
-    angles = (5,)
-
-    def __init__(self, env: Any) -> None:
-        spec = env.nominal_model()
-        self.kind = task_of(env.obs_layout)
-        if self.kind is None:
-            raise ValueError(f"no MPC task for {type(env).__name__}")
-        self.cost_name = f"hexrotor-{self.kind}"
-        self.spec = spec
-        self._rigid = _nmpc.HexrotorModel(
-            spec.mass, np.diag(spec.inertia), np.array(spec.allocation), spec.gravity
-        )
-        self.model = self._rigid
-        self.nominal_input = np.full(6, spec.mass * spec.gravity / 6)
-        self.input_limits = (np.zeros(6), np.full(6, spec.k_n * spec.speed_limits[1] ** 2))
-        self.estimator = MocapEstimator(env)
-        self.slices = {b.name: b.slice for b in env.obs_layout}
-        self._task_slice = slice(env.obs_layout["time"].start + 1, env.obs_layout.size)
-        self.configure({})
-
-    def configure(self, config: dict[str, Any]) -> None:
-        """The prediction model and the hardware compensation of the cost file's
-        ``[hardware]`` table (none without it)."""
-        hw, spec = config.get("hardware", {}), self.spec
-        self.lag = bool(hw.get("actuator_lag", False)) and spec.tau_rise > 0 and spec.tau_fall > 0
-        integrator = config.get("solver", {}).get("integrator", "")
-        if self.lag and integrator == "symplectic_euler":
-            raise ValueError(
-                "hardware.actuator_lag: the rotor states need solver.integrator 'rk4' or 'euler'"
-            )
-        self.command_delay = float(hw.get("command_delay", 0.0))
-        if not 0.0 <= self.command_delay <= 0.1:
-            raise ValueError(
-                f"hardware.command_delay must be in [0, 0.1] s, got {self.command_delay}"
-            )
-        self.observer = None
-        model = self._rigid
-        self._biased = None
-        if hw.get("disturbance", False):
-            self.observer = AccelerationObserver(
-                3, spec.control_dt, float(hw["disturbance_time"]), float(hw["disturbance_limit"])
-            )
-            self._biased = model = _nmpc.BiasedModelHexrotor(model)
-        if self.lag:
-            # One time constant in the prediction, the mean of rise and fall: a smooth lag
-            # that iLQR converges on in two or three iterations, where switching between
-            # the two constants took it to its iteration cap. The estimator's rotor
-            # tracker keeps both.
-            tau = np.full(6, 0.5 * (spec.tau_rise + spec.tau_fall))
-            model = _nmpc.ActuatorLagModelHexrotor(model, tau, tau)
-        self.model = model
-        self.rotors = (
-            RotorLag(spec.tau_rise, spec.tau_fall, spec.physics_dt, spec.control_dt, spec.k_n)
-            if self.lag or (self.observer is not None and spec.tau_rise > 0 and spec.tau_fall > 0)
-            else None
-        )
-        self._history = CommandHistory(
-            math.ceil(self.command_delay / spec.control_dt - 1e-9), self.nominal_input
-        )
-
-    def reset(self) -> None:
-        self._started = False
-        self._task: np.ndarray | None = None
-        self._t_last = -math.inf
-        self._a_model: np.ndarray | None = None  # acceleration over the last step, no bias
-        if self.observer is not None:
-            self.observer.reset()
-            self._biased.bias = np.zeros(12)
-        if self.rotors is not None:  # the env starts its rotors at hover speed
-            self.rotors.reset(np.full(6, self.spec.hover_speed))
-        self._history.reset(self.nominal_input)
-
-    def _pad(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """A 12-state vector with the rotor thrusts ``u`` appended when they are states."""
-        return np.concatenate([x, u]) if self.lag else x
-
-    def _waypoint(self, x, weight, time, spread) -> Waypoint:
-        w = np.asarray(weight, float)
-        return Waypoint(
-            self._pad(x, self.nominal_input), np.pad(w, (0, 6)) if self.lag else w, time, spread
-        )
-
-    def skip(self) -> None:
-        """A control step without a (valid) measurement: the last one again, which the
-        estimator takes for a lost frame (it predicts, with the last gyro)."""
-        if self._started:
-            self.state(self._obs)
-
-    def state(self, obs: np.ndarray) -> tuple[np.ndarray, float]:
-        s = self.slices
-        t = float(obs[s["time"]][0])
-        if not self._started or t < self._t_last:
-            self.estimator.start(obs)
-            self._yaw = matrix_to_euler(self.estimator.R)[2]
-            self._yaw0 = self._yaw
-            self._started = True
-        self._t_last = t
-        self._obs = np.array(obs)
-        p, v = self.estimator.update(obs)
-        roll, pitch, yaw = matrix_to_euler(self.estimator.R)
-        self._yaw = wrap_angle(yaw, self._yaw)
-        x = np.concatenate([p, [roll, pitch, self._yaw], v, obs[s["gyro"]]])
-        if self.observer is not None:
-            bias = np.zeros(12)
-            bias[6:9] = self.observer.update(v, self._a_model)
-            self._biased.bias = bias
-        if self.lag:
-            x = np.concatenate([x, self.rotors.thrust()])
-        if self._history.steps:
-            x = predict_over(self.model, x, self._history.sent, self.spec.control_dt,
-                             self.command_delay)
-        return x, t
-
-    def replan(self, obs: np.ndarray) -> bool:
-        return self._task is not None and not np.array_equal(obs[self._task_slice], self._task)
-
-    def plan(
-        self, obs: np.ndarray, t: float, horizon: int, dt: float, config: dict[str, Any]
-    ) -> Plan:
-        s, c = self.slices, config["task"]
-        task = obs[self._task_slice]
-        new_goal = self._task is not None and not np.array_equal(task, self._task)
-        self._task = task.copy()
-        u0 = self.nominal_input
-        if self.kind == "hover":
-            yaw = wrap_angle(quat_yaw(obs[s["target_quat"]]), self._yaw)
-            goal = self._pad(_state(obs[s["target_position"]], (0.0, 0.0, yaw)), u0)
-            return Plan(goal, u0, goal, u0, [], new_goal)
-        if self.kind == "goto":
-            q = obs[s["waypoint_quat"]]
-            roll, pitch, yaw = quat_to_euler(q)
-            yaw = wrap_angle(yaw, self._yaw)
-            p, v = obs[s["waypoint_position"]], obs[s["waypoint_velocity"]]
-            wp = _state(p, (roll, pitch, yaw), v, obs[s["waypoint_angular_velocity"]])
-            goal = self._pad(_state(p + v * c["brake_time"], (0.0, 0.0, yaw)), u0)
-            tw = float(obs[s["waypoint_time"]][0]) - t
-            wps = [self._waypoint(wp, c["waypoint_weight"], tw, c["spread"])]
-            return Plan(goal, u0, goal, u0, wps if tw > -0.2 else [], new_goal)
-        # window / two-window: 13-DoF waypoints before and behind the opening (Paper I).
-        # Rolled with the window, thrust cancels only gravity's part along the window's
-        # short side; the rest, g sin(roll) along the long side, bends the path. The
-        # waypoints lie on that parabola so that its middle is the window centre.
-        centre = obs[s["window_position"]]
-        qw, qx = obs[s["window_quat"]][:2]
-        roll = 2 * math.atan2(qx, qw)
-        speed, offset = c["speed"], c["offset"]
-        short = np.array([0.0, -math.sin(roll), math.cos(roll)])
-        accel = self.spec.gravity * (short[2] * short - np.array([0.0, 0.0, 1.0]))
-        t_pass = float(obs[s["pass_time"]][0]) - t
-        h = offset / speed
-        ahead = np.array([speed, 0.0, 0.0])
-        yaw = self._yaw0
-        wps = []
-        for side in (-1.0, 1.0):
-            p = centre + side * ahead * h + 0.5 * accel * h * h
-            x = _state(p, (roll, 0.0, yaw), ahead + side * accel * h)
-            tw = t_pass + side * h
-            if tw > -0.1:
-                wps.append(self._waypoint(x, c["waypoint_weight"], tw, c["spread"]))
-        goal = self._pad(_state(centre + np.array([c["after"], 0.0, 0.0]), (0.0, 0.0, yaw)), u0)
-        return Plan(goal, u0, goal, u0, wps, new_goal)
-
-    def command(self, u: np.ndarray) -> None:
-        self._history.push(u)
-        if self.rotors is None:
-            acting = u
-        else:  # the thrusts that act over the next step, behind the command
-            acting = self.rotors.step(self.action(u).astype(np.float64))
-        g = np.array([0.0, 0.0, self.spec.gravity])
-        self._a_model = self.estimator.R[:, 2] * (float(np.sum(acting)) / self.spec.mass) - g
-        # The estimator predicts over the latency with the disturbance too: without it, its
-        # velocity is biased by a constant force (and the MPC holds an offset).
-        d = None if self.observer is None else self.observer.d
-        self.estimator.command(acting if self.lag else u, d)
-
-    def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
-        lo, hi = self.spec.speed_limits
-        return np.clip(np.sqrt(np.maximum(u, 0.0) / self.spec.k_n), lo, hi).astype(np.float32)
-
-
-class JointTask:
-    """The one-DoF joint of Paper VI in ``torque`` mode: state [position, velocity],
-    input the force; the reference is the observed target."""
-
-    angles = ()
-    cost_name = "joint"
-
-    def __init__(self, env: Any) -> None:
-        spec = env.nominal_model()
-        if spec.action_mode != "torque":
-            raise ValueError("the joint MPC commands forces: use action_mode='torque'")
-        self.model = _nmpc.JointModel(spec.mass, 0.0)
-        self.nominal_input = np.zeros(1)
-        self.input_limits = (np.array([-spec.force_limit]), np.array([spec.force_limit]))
-        self.slices = {b.name: b.slice for b in env.obs_layout}
-        self.dt = spec.control_dt
-
-    def reset(self) -> None:
-        self._steps = 0
-        self._target: float | None = None
-
-    def skip(self) -> None:
-        """A control step without a (valid) measurement: only the clock advances."""
-        self._steps += 1
-
-    def state(self, obs: np.ndarray) -> tuple[np.ndarray, float]:
-        s = self.slices
-        t = self._steps * self.dt
-        self._steps += 1
-        return np.array([obs[s["position"]][0], obs[s["velocity"]][0]]), t
-
-    def replan(self, obs: np.ndarray) -> bool:
-        return self._target is not None and float(obs[self.slices["target"]][0]) != self._target
-
-    def plan(self, obs, t, horizon, dt, config) -> Plan:
-        target = float(obs[self.slices["target"]][0])
-        new = self._target is not None and target != self._target
-        self._target = target
-        goal = np.array([target, 0.0])
-        return Plan(goal, self.nominal_input, goal, self.nominal_input, [], new)
-
-    def command(self, u: np.ndarray) -> None:
-        pass
-
-    def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
-        return np.asarray(u, dtype=np.float32)
-
-
-def _state(p, angles, v=(0.0, 0.0, 0.0), w=(0.0, 0.0, 0.0)) -> np.ndarray:
-    return np.concatenate([np.asarray(p, float), angles, v, w]).astype(np.float64)
-
-
-def make_task(env: Any):
-    """The adapter of an env (its unwrapped instance, or a view with the same
-    ``nominal_model()`` and ``obs_layout``), chosen by the type of its spec sheet."""
-    spec = env.nominal_model()
+def make_task(layout: ObsLayout, spec: Any) -> TaskAdapter:
+    """The adapter for an observation layout and a spec sheet, chosen by the sheet's type."""
     if isinstance(spec, HexrotorNominalModel):
-        names = {b.name for b in env.obs_layout}
-        if {b[0] for b in MOCAP_HEAD_BLOCKS} <= names:
-            return HexrotorTask(env)
+        if {b[0] for b in MOCAP_HEAD_BLOCKS} <= set(layout.names()):
+            return HexrotorTask(layout, spec)
         raise ValueError(
-            f"MPCPolicy has no model for {type(env).__name__}: the hexrotor MPC reads "
-            "motion capture (position, quat, gyro); fly it on an estimate with "
+            "MPCPolicy has no model for this hexrotor: the hexrotor MPC reads motion "
+            "capture (position, quat, gyro); fly it on an estimate with "
             "nocgym.estimation.policy.EstimatorController"
         )
     if isinstance(spec, JointNominalModel):
-        return JointTask(env)
+        return JointTask(layout, spec)
     if isinstance(spec, BallbotNominalModel):
         from nocgym.controllers.mpc.ballbot import BallbotTask
 
-        return BallbotTask(env)
+        return BallbotTask(layout, spec)
     if isinstance(spec, QuadrupedNominalModel):
         from nocgym.controllers.mpc.quadruped import QuadrupedTask
 
-        return QuadrupedTask(env)
-    raise ValueError(
-        f"MPCPolicy has no model for {type(env).__name__} (spec sheet {type(spec).__name__})"
-    )
+        return QuadrupedTask(layout, spec)
+    raise ValueError(f"MPCPolicy has no model for the spec sheet {type(spec).__name__}")
