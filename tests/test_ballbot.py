@@ -158,7 +158,7 @@ def test_without_torque_the_ballbot_falls_within_seconds():
     info, _ = run(env, None, seed=3)
     assert info["time"] < 3.0
     assert info["tilt"] > FALL_TILT
-    assert info["falls"] == 1 and info["failure"] == "fell" and not info["is_success"]
+    assert info["outcome"]["falls"] == 1 and info["failure"] == "fell" and not info["is_success"]
 
 
 def test_lqr_model_has_the_pendulum_modes_and_a_stable_closed_loop():
@@ -175,9 +175,10 @@ def test_reference_controller_balances_30_s_under_pushes():
     info, _ = run(env, BallbotLQR(env), seed=11)
     assert len(env.pushes) >= 5
     assert all(20.0 <= np.linalg.norm(w[:3]) <= 60.0 for *_, w in env.pushes)
-    assert info["episode_time"] == pytest.approx(30.0)
-    assert info["falls"] == 0 and info["is_success"]
-    assert info["max_tilt"] < math.radians(10)
+    outcome = info["outcome"]
+    assert outcome["episode_time"] == pytest.approx(30.0)
+    assert outcome["falls"] == 0 and info["is_success"]
+    assert outcome["max_tilt"] < math.radians(10)
 
 
 def test_reference_controller_balance_success_rate():
@@ -194,8 +195,8 @@ def test_reference_controller_reaches_goto_goals():
     for seed in range(3):
         info, obs = run(env, policy, seed)
         assert info["is_success"], info
-        assert info["final_position_error"] <= 0.1
-        assert abs(info["final_yaw_error"]) <= 0.15
+        assert info["outcome"]["final_position_error"] <= 0.1
+        assert abs(info["outcome"]["final_yaw_error"]) <= 0.15
         goal = env.obs_layout.decode(obs[0])["goal"]
         assert 0.5 <= np.hypot(*goal[:2]) <= 1.5
 
@@ -203,8 +204,9 @@ def test_reference_controller_reaches_goto_goals():
 def test_reference_controller_follows_the_joystick():
     env = BallbotEnv(action_units="physical", task="joystick")
     info, _ = run(env, BallbotLQR(env), seed=1)
-    assert info["is_success"] and info["falls"] == 0
-    assert info["tracking_rmse"] <= 0.4
+    assert info["is_success"] and info["outcome"]["falls"] == 0
+    assert info["outcome"]["tracking_rmse"] <= 0.4
+    assert info["outcome"]["task_error"] == info["outcome"]["tracking_rmse"]
 
 
 # -- estimator and observation -------------------------------------------------------------
@@ -297,7 +299,7 @@ def test_position_reward_falls_with_the_distance_to_the_goal():
     env = BallbotEnv(action_units="physical", task="balance")
     env.reset(seed=0)
     rates = []
-    for d in (0.0, env.goal_radius, 2.0):
+    for d in (0.0, env.task.goal_radius, 2.0):
         env.unwrapped._qpos[0] = d  # the ball's x, the goal at the origin
         rates.append(env._reward_terms(np.zeros(3))["reward_position"] / env.dt)
     assert rates[0] == pytest.approx(1.0)
@@ -319,9 +321,13 @@ def test_final_step_reports_the_episode():
         "energy",
         "episode_time",
     ):
-        assert key in info
-    assert info["is_success"] and info["failure"] == "" and info["falls"] == 0
-    assert info["energy"] > 0 and info["episode_time"] == pytest.approx(2.0)
+        assert key in info["outcome"]
+        # The episode's summary is in the outcome only; its verdict is also on top.
+        assert (key in info) == (key in ("is_success", "failure")), key
+    outcome = info["outcome"]
+    assert info["is_success"] and info["failure"] == "" and outcome["falls"] == 0
+    assert outcome["energy"] > 0 and outcome["episode_time"] == pytest.approx(2.0)
+    assert outcome["task_error_metric"] == "tracking_rmse"
     # A GoTo the robot never gets to is a timeout.
     goto = BallbotEnv(action_units="physical", task="goto", duration=1.0)
     info, _ = run(goto, BallbotLQR(goto), seed=0, options={"goal": (1.5, 0.0, 0.0)})
@@ -330,7 +336,7 @@ def test_final_step_reports_the_episode():
     far = BallbotEnv(action_units="physical", task="balance", duration=1.0, pushes=False)
     info, _ = run(far, BallbotLQR(far), seed=0, options={"goal": (1.0, 0.0, 0.0)})
     assert not info["is_success"] and info["failure"] == "far_from_goal"
-    assert info["falls"] == 0 and info["final_position_error"] > 0.2
+    assert info["outcome"]["falls"] == 0 and info["outcome"]["final_position_error"] > 0.2
 
 
 def test_pushes_leave_the_end_of_the_episode_quiet_and_can_be_removed():

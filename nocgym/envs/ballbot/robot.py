@@ -7,24 +7,24 @@ on it on a ``ball`` joint at the ball centre. Each omniwheel is a ``motor`` on t
 joint: a wheel torque acts between body and ball along a fixed body-frame direction
 (see ``wheel_geometry``). The robot measures what Rezero measured: an IMU on the body
 and encoders on the wheels; an onboard estimator at the control rate turns them into
-tilt, heading and ball odometry.
+tilt, heading and ball odometry. The tasks it runs are the other modules of this
+package.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 from dm_control import mjcf
 
-from nocgym.envs.registration import Registration
-from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw, wrap_angle
+from nocgym.geometry import quat_tilt, quat_to_euler, quat_yaw
 from nocgym.sim import Actuation, HardwareProfile, ObsLayout, RobotEnv, load_presets
-from nocgym.sim.rewards import tolerance
 from nocgym.sim.scene import BRIGHT_ROOM, add_scene
+from nocgym.sim.task import Task, resolve_task
 from nocgym.specs import BallbotNominalModel
 
 # -- the robot (reference/robot-facts.md section 1; ocs2_ballbot URDF) -----------------
@@ -58,10 +58,7 @@ TILT_FILTER_TIME = 1.0  # s, accelerometer correction time constant of the tilt 
 FLOOR_FRICTION = (1.0, 0.05, 0.0005)  # sliding, torsional [m], rolling [m]
 CONTACT_SOLREF = (0.005, 1.0)  # s, stiff rubber-on-floor contact (0.03 mm sag)
 
-TASKS = ("balance", "goto", "joystick")
-DURATION = {"balance": 20.0, "goto": 10.0, "joystick": 30.0}  # s
 QUIET_END = 5.0  # s without pushes at the end of an episode, to get back to the goal
-POSITION_MARGIN = 2.0  # [m] distance at which the coarse position reward is 0.1
 
 
 def wheel_geometry() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -317,20 +314,25 @@ class OnboardEstimator:
 
 
 class BallbotEnv(RobotEnv):
-    """Balance, go to a goal or follow a joystick with the ballbot Rezero (thesis Paper I).
+    """The ballbot Rezero (thesis Paper I) and the task it runs.
 
     ## Description
     Rezero balances its 18.7 kg upper body on a 0.25 m ball, which it turns with three
     omniwheels (zenith 45 deg, azimuths 0/120/240 deg, radius 0.064 m). The model is the
     two rigid bodies of eq. 3.6: body on a ball joint at the ball centre, ball rolling on
     the floor without slip (sliding friction 1, torsional 0.05 m, rolling 0.0005 m, so
-    the resting ball needs about 0.1 N m to start rolling). ``task`` selects:
+    the resting ball needs about 0.1 N m to start rolling). The task (``task``, by
+    default ``"balance"``) says what it should do; its own documentation follows this
+    one:
 
     | task | goal | duration | success at the end |
     |---|---|---|---|
     | ``balance`` | stay at the start under pushes | 20 s | no fall, within 0.2 m |
     | ``goto`` | a pose 0.5-1.5 m away, any yaw | 10 s | no fall, within 0.1 m, 0.15 rad |
     | ``joystick`` | follow a moving goal under pushes | 30 s | no fall, RMSE <= 0.4 m |
+
+    The tasks are ``balance.Balance``, ``goto.GoTo`` and ``joystick.Joystick`` of this
+    package (what they share: ``goal.GoalTask``).
 
     ``Ballbot-Balance-v0`` is the thesis's fixed go-to task under disturbance (the robot
     holds its start against pushes), ``Ballbot-Joystick-v0`` its varying go-to task (an
@@ -354,6 +356,9 @@ class BallbotEnv(RobotEnv):
     ``T`` about +y (rolling toward +x) takes ``tau = -torque_map^-1 @ (0, T, 0)``.
 
     ## Observation space
+    The robot's blocks, then the task's (every ballbot task adds ``goal`` and
+    ``goal_velocity``: goal x, y [m], yaw [rad] and their rates, world frame):
+
     | block | size | unit | frame | description |
     |---|---|---|---|---|
     | ``attitude`` | 3 | rad | world | estimated roll, pitch, yaw (Z-Y-X Euler angles) |
@@ -362,14 +367,12 @@ class BallbotEnv(RobotEnv):
     | ``wheel_speed`` | 3 | rad/s | wheel | encoder speeds: counts per control period |
     | ``ball_position`` | 2 | m | world | wheel odometry: ball centre x, y |
     | ``ball_velocity`` | 2 | m/s | world | wheel odometry: ball centre velocity |
-    | ``goal`` | 3 | m, m, rad | world | goal x, y, yaw |
-    | ``goal_velocity`` | 3 | m/s, m/s, rad/s | world | goal rate (the joystick command) |
 
     The world frame is the start frame: the ball starts at the origin, the body heading
     along +x. The thesis state (eq. 3.6) follows: body angles and rates from
     ``attitude`` and ``gyro``, ball angles ``phi_x = -y / r_b`` and ``phi_y = x / r_b``.
-    The last four blocks are computed by the robot's software at 200 Hz
-    (``OnboardEstimator``):
+    ``attitude``, ``ball_position`` and ``ball_velocity`` are computed by the robot's
+    software at 200 Hz (``OnboardEstimator``):
 
     - tilt filter: the attitude quaternion integrates the gyro; the accelerometer's
       vertical, with the odometry's acceleration taken out, pulls it with time constant
@@ -380,36 +383,13 @@ class BallbotEnv(RobotEnv):
       adds the body's, the attitude turns it into the world and rolling without slip
       gives the ball velocity ``r_b (w_y, -w_x)``, integrated into the position.
 
-    ## Rewards
-    ``reward = reward_alive + reward_position + reward_yaw + reward_tilt + reward_effort``,
-    each a rate per second of simulated time (multiplied by ``dt``): ``reward_alive =
-    alive_weight`` while upright, ``reward_position = position_weight (tolerance(d, 0,
-    2 m) + tolerance(d, 0, goal_radius)) / 2`` for the distance ``d = |p - g|`` [m]
-    (``nocgym.sim.rewards.tolerance``: 1 on the goal, 0.1 one margin out; the first
-    term pulls from anywhere a goal can be, the second pays for the last centimetres, and
-    a robot that runs away from its goal to keep its balance loses both), ``reward_yaw =
-    -yaw_weight * wrap(yaw - yaw_goal)^2``, ``reward_tilt = -tilt_weight * tilt^2``
-    [rad^2] and ``reward_effort = -effort_weight * sum((tau / 5 N m)^2)``, from the true
-    state and the torques the motors delivered. An episode returns at most
-    ``(alive_weight + position_weight) duration``.
-
-    ## Metrics (``info``)
-    Every step: ``position_error`` [m] and ``yaw_error`` [rad] to the goal, ``tilt``
-    [rad], true values. On the last step of an episode (a fall or the end of its
-    duration): ``is_success``, ``failure`` (``""``, ``"fell"``, ``"far_from_goal"``,
-    ``"timeout"`` for a GoTo goal never reached, or ``"diverged"``), ``falls`` (0 or 1),
-    ``tracking_rmse`` [m], ``final_position_error`` [m], ``final_yaw_error`` [rad],
-    ``max_tilt`` [rad], ``energy`` [J] (mechanical work of the wheels,
-    ``int sum |tau_i wheel_speed_i| dt``) and ``episode_time`` [s]; ``outcome`` holds
-    the same keys in one dict.
-
     ## Starting state
-    Ball at rest at the origin, body upright with a random tilt of up to
-    ``initial_tilt`` (1 deg) about x and y, heading +x.
+    Ball at rest at the origin, body upright (the task tilts it a little), heading +x.
 
     ## Episode end
-    Terminates when the true tilt exceeds 30 deg (``fell``) or the simulation diverges;
-    truncates at the task's duration (also its ``max_episode_steps``).
+    Terminates when the true tilt exceeds 30 deg (``failure="fell"``) or the simulation
+    diverges, whatever the task; truncates at the task's duration (also its
+    ``max_episode_steps``).
 
     ## Timing
     Physics and hardware models at 1 kHz, policy and onboard estimator at 200 Hz
@@ -426,26 +406,15 @@ class BallbotEnv(RobotEnv):
     ## Arguments
     | argument | default | meaning |
     |---|---|---|
-    | ``task`` | ``"balance"`` | ``balance``, ``goto`` or ``joystick`` |
+    | ``task`` | ``"balance"`` | a name of ``TASKS``, a ``"module:Class"`` or a ``Task`` |
     | ``profile`` | ``"nominal"`` | hardware preset name, table or ``HardwareProfile`` |
     | ``action_mode`` | ``"torque"`` | the only mode: wheel torques |
     | ``action_units`` | ``"normalized"`` | or ``"physical"`` (see the action space) |
-    | ``duration`` | per task | episode length [s] |
     | ``pushes`` | ``True`` | keep the profile's pushes (GoTo registers ``False``) |
-    | ``goal_radius`` | 0.2 (GoTo 0.1) | success radius [m] |
-    | ``yaw_tolerance`` | 0.15 | GoTo success yaw error [rad] |
-    | ``tracking_tolerance`` | 0.4 | Joystick success tracking RMSE [m] |
-    | ``goal_distance`` | ``(0.5, 1.5)`` | GoTo goal distance range [m] |
-    | ``joystick_speed`` | ``(0.5, 0.6)`` | Joystick top goal speed [m/s] and yaw rate [rad/s] |
-    | ``initial_tilt`` | 0.0175 | largest initial tilt per axis [rad] |
     | ``tilt_filter_time`` | 1.0 | tilt filter time constant [s] |
-    | ``alive_weight`` | 1.0 | weight of the alive term |
-    | ``position_weight`` | 1.0 | weight of the position term |
-    | ``yaw_weight`` | 0.1 | weight of the yaw term |
-    | ``tilt_weight`` | 1.0 | weight of the tilt term |
-    | ``effort_weight`` | 0.01 | weight of the effort term |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` for frames of ``camera`` |
     | ``camera`` | ``"overview"`` | ``overview`` (frames robot and goal) or ``follow`` |
+    | other keywords | | the task's (see its documentation) |
 
     ## Version history
     - v0: initial release.
@@ -454,79 +423,44 @@ class BallbotEnv(RobotEnv):
     robot = "ballbot"
     integrated_sensors = frozenset({"wheel1_angle", "wheel2_angle", "wheel3_angle"})
     action_modes = ("torque",)
+    TASKS: ClassVar[dict[str, str]] = {
+        "balance": "nocgym.envs.ballbot.balance:Balance",
+        "goto": "nocgym.envs.ballbot.goto:GoTo",
+        "joystick": "nocgym.envs.ballbot.joystick:Joystick",
+    }
+    blocks = (
+        ("attitude", 3, "rad", "world", "estimated roll, pitch, yaw (Z-Y-X)"),
+        ("gyro", 3, "rad/s", "body", "IMU angular rate"),
+        ("accel", 3, "m/s^2", "body", "IMU specific force"),
+        ("wheel_speed", 3, "rad/s", "wheel", "encoder wheel speeds"),
+        ("ball_position", 2, "m", "world", "odometry: ball centre x, y"),
+        ("ball_velocity", 2, "m/s", "world", "odometry: ball centre velocity"),
+    )
 
     def __init__(
         self,
-        task: str = "balance",
+        task: str | Task = "balance",
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         action_mode: str = "torque",
         action_units: str = "normalized",
-        duration: float | None = None,
         pushes: bool = True,
-        goal_radius: float | None = None,
-        yaw_tolerance: float = 0.15,
-        tracking_tolerance: float = 0.4,
-        goal_distance: tuple[float, float] = (0.5, 1.5),
-        joystick_speed: tuple[float, float] = (0.5, 0.6),
-        initial_tilt: float = math.radians(1.0),
         tilt_filter_time: float = TILT_FILTER_TIME,
-        alive_weight: float = 1.0,
-        position_weight: float = 1.0,
-        yaw_weight: float = 0.1,
-        tilt_weight: float = 1.0,
-        effort_weight: float = 0.01,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
         camera: str = "overview",
+        **task_options: Any,
     ) -> None:
-        if task not in TASKS:
-            raise ValueError(f"unknown task {task!r}; use one of {TASKS}")
-        duration = DURATION[task] if duration is None else float(duration)
-        if not duration > 0:
-            raise ValueError(f"duration must be > 0 s, got {duration!r}")
-        if goal_radius is None:
-            goal_radius = 0.1 if task == "goto" else 0.2
-        if not goal_radius > 0:
-            raise ValueError(f"goal_radius must be > 0 m, got {goal_radius!r}")
-        if not 0 < goal_distance[0] <= goal_distance[1]:
-            raise ValueError(f"goal_distance must be 0 < min <= max m, got {goal_distance!r}")
+        task = resolve_task(task, self.TASKS, task_options)
         if not tilt_filter_time > 0:
             raise ValueError(f"tilt_filter_time must be > 0 s, got {tilt_filter_time!r}")
-        if not 0 <= initial_tilt < FALL_TILT:
-            raise ValueError(f"initial_tilt must be in [0, {FALL_TILT:.3f}) rad")
-        self.task = task
-        self.duration = duration
-        self.goal_radius, self.yaw_tolerance = float(goal_radius), float(yaw_tolerance)
-        self.tracking_tolerance = float(tracking_tolerance)
-        self.goal_distance = (float(goal_distance[0]), float(goal_distance[1]))
-        self.joystick_speed = (float(joystick_speed[0]), float(joystick_speed[1]))
-        self.initial_tilt = float(initial_tilt)
         self.tilt_filter_time = float(tilt_filter_time)
-        self.weights = {
-            "alive": alive_weight,
-            "position": position_weight,
-            "yaw": yaw_weight,
-            "tilt": tilt_weight,
-            "effort": effort_weight,
-        }
         # Pushes stop QUIET_END s before the end so the robot can return to its goal.
-        self.episode_seconds = max(0.0, duration - QUIET_END)
+        self.episode_seconds = max(0.0, task.duration - QUIET_END)
         hardware = load_presets(self.robot).resolve(profile)
         if not pushes:
             hardware = replace(hardware, pushes=())
-        self.obs_layout = ObsLayout(
-            [
-                ("attitude", 3, "rad", "world", "estimated roll, pitch, yaw (Z-Y-X)"),
-                ("gyro", 3, "rad/s", "body", "IMU angular rate"),
-                ("accel", 3, "m/s^2", "body", "IMU specific force"),
-                ("wheel_speed", 3, "rad/s", "wheel", "encoder wheel speeds"),
-                ("ball_position", 2, "m", "world", "odometry: ball centre x, y"),
-                ("ball_velocity", 2, "m/s", "world", "odometry: ball centre velocity"),
-                ("goal", 3, "m, m, rad", "world", "goal x, y, yaw"),
-                ("goal_velocity", 3, "m/s, m/s, rad/s", "world", "goal rate"),
-            ]
-        )
+        self.obs_layout = ObsLayout([*self.blocks, *task.blocks])
         self.xml = build_mjcf()
         limit = np.full(3, WHEEL_TORQUE_LIMIT)
         super().__init__(
@@ -539,13 +473,13 @@ class BallbotEnv(RobotEnv):
             action_low=-limit,
             action_high=limit,
             profile=hardware,
+            task=task,
             render_mode=render_mode,
             width=width,
             height=height,
             camera=camera,
         )
         L = self.obs_layout
-        self._obs = np.zeros(L.size)
         self.observe_channels(
             self._obs,
             {
@@ -556,8 +490,9 @@ class BallbotEnv(RobotEnv):
         )
         self._gyro, self._accel = self._obs[L["gyro"].slice], self._obs[L["accel"].slice]
         self._wheel = self._obs[L["wheel_speed"].slice]
-        # Estimates and task inputs fill the blocks from ball_position to the end.
-        self._att, self._tail = L["attitude"].slice, slice(L["ball_position"].start, L.size)
+        # The estimates fill attitude and the odometry blocks.
+        self._att = L["attitude"].slice
+        self._odometry = slice(L["ball_position"].start, L["ball_velocity"].slice.stop)
         _, _, torque_map = wheel_geometry()
         self.estimator = OnboardEstimator(self.dt, tilt_filter_time, torque_map)
         # Views into mjData, taken once: attribute access builds a new view each time.
@@ -569,13 +504,45 @@ class BallbotEnv(RobotEnv):
         self._mocap_quat = self.data.mocap_quat
         self._wheel_true = self.data.actuator_velocity
         self._rest_height = self._settled_height()
-        self.model.geom_size[self.model.geom("goal").id, 0] = self.goal_radius  # success region
-        self._goal = [0.0, 0.0, 0.0]  # x [m], y [m], yaw [rad], world (start) frame
-        self._goal_vel = [0.0, 0.0, 0.0]
-        self._last = (0.0, 0.0, 0.0)
         self._fresh = True
 
-    # -- task ---------------------------------------------------------------------------
+    # -- named state ----------------------------------------------------------------------
+    @property
+    def ball_position(self) -> list[float]:
+        """True ball centre x, y [m], world (start) frame."""
+        return self._qpos[:2].tolist()
+
+    def yaw_and_tilt(self) -> tuple[float, float]:
+        """True heading [rad] and tilt [rad] of the upper body."""
+        q = self._body_quat.tolist()
+        return quat_yaw(q), quat_tilt(q)
+
+    @property
+    def wheel_torques(self) -> list[float]:
+        """Torques the wheel motors delivered over the last physics step [N m]."""
+        return self.applied[-1].tolist()
+
+    @property
+    def wheel_speeds(self) -> list[float]:
+        """True wheel speeds [rad/s]."""
+        return self._wheel_true.tolist()
+
+    def tilt_body(self, tilt: np.ndarray) -> None:
+        """Tilts the upper body at rest by ``tilt`` [rad] about x and y (before t = 0)."""
+        half = 0.5 * np.linalg.norm(tilt)
+        axis = tilt / (2 * half) if half > 0 else np.zeros(2)
+        self._qpos[7:11] = [math.cos(half), math.sin(half) * axis[0], math.sin(half) * axis[1], 0]
+
+    def show_goal(self, x: float, y: float, yaw: float) -> None:
+        """Places the goal marker at (x, y) [m] with heading ``yaw`` [rad]."""
+        self._mocap[0, :2] = (x, y)
+        self._mocap_quat[0] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+
+    def show_goal_radius(self, radius: float) -> None:
+        """Sizes the goal marker's disc to the success radius [m]."""
+        self.model.geom_size[self.model.geom("goal").id, 0] = radius
+
+    # -- hooks ----------------------------------------------------------------------------
     def _settled_height(self) -> float:
         """Ball centre height at rest on the soft floor contact (upright is an equilibrium)."""
         m = mujoco.MjModel.from_xml_string(self.xml)
@@ -584,48 +551,33 @@ class BallbotEnv(RobotEnv):
         return float(d.qpos[2])
 
     def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
-        q = self._qpos
-        q[2] = self._rest_height
-        tilt = rng.uniform(-self.initial_tilt, self.initial_tilt, size=2)
-        half = 0.5 * np.linalg.norm(tilt)
-        axis = tilt / (2 * half) if half > 0 else np.zeros(2)
-        q[7:11] = [math.cos(half), math.sin(half) * axis[0], math.sin(half) * axis[1], 0.0]
-        self._goal, self._goal_vel = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        if self.task == "goto":
-            r = rng.uniform(*self.goal_distance)
-            angle = rng.uniform(-math.pi, math.pi)
-            self._goal = [r * math.cos(angle), r * math.sin(angle), rng.uniform(-math.pi, math.pi)]
-        elif self.task == "joystick":
-            self._joystick = _joystick_schedule(rng, self.duration, *self.joystick_speed)
-            self._segment = 0
-            self._move_goal(0.0)
-        if "goal" in options:  # a fixed goal (x, y, yaw), for experiments
-            self._goal = [float(v) for v in options["goal"]]
-        self._show_goal()
-        self._fresh = True
-        self._metrics = {"sq_error": 0.0, "energy": 0.0, "max_tilt": 0.0, "steps": 0}
-        self._reached = False
+        self._qpos[2] = self._rest_height
+        self._fresh = True  # the estimator starts again from the first samples
+        super()._reset_task(rng, options)
 
-    def _before_physics(self) -> None:
-        if self.task == "joystick":
-            # The goal at the time of the next observation, the end of this step.
-            self._move_goal((self._steps + self.decimation) * self.physics_dt)
-            self._show_goal()
+    def _observe_robot(self, obs: np.ndarray) -> None:
+        gyro, accel, wheel = self._gyro.tolist(), self._accel.tolist(), self._wheel.tolist()
+        est = self.estimator
+        if self._fresh:
+            est.start(gyro, accel, wheel)
+            self._fresh = False
+        else:
+            est.update(gyro, accel, wheel)
+        obs[self._att] = est.attitude()
+        obs[self._odometry] = (*est.position, *est.velocity)
 
-    def _move_goal(self, t: float) -> None:
-        starts, poses, rates = self._joystick
-        while self._segment + 1 < len(starts) and starts[self._segment + 1] <= t:
-            self._segment += 1
-        k = self._segment
-        (x, y, yaw), rate, dt = poses[k], rates[k], t - starts[k]
-        self._goal = [x + rate[0] * dt, y + rate[1] * dt, wrap_angle(yaw + rate[2] * dt)]
-        self._goal_vel = list(rate)
+    def _terminated(self) -> bool:
+        if self.yaw_and_tilt()[1] > FALL_TILT:
+            self._failure = "fell"
+            return True
+        return super()._terminated()
 
     def _before_render(self) -> None:
+        super()._before_render()  # the task's goal marker
         # The camera and the push arrow are placed for the frame only, so stepping pays
         # nothing for them.
         x, y = self._qpos[:2].tolist()
-        gx, gy, _ = self._goal
+        gx, gy = self._mocap[0, :2].tolist()
         spread = math.hypot(x - gx, y - gy)
         dist = 2.6 + 1.1 * spread
         cam = self.model.cam_pos[self._camera]
@@ -641,102 +593,7 @@ class BallbotEnv(RobotEnv):
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
 
-    def _show_goal(self) -> None:
-        x, y, yaw = self._goal
-        self._mocap[0, :2] = (x, y)
-        self._mocap_quat[0] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
-
-    # -- observation ----------------------------------------------------------------------
-    def _observation(self) -> np.ndarray:
-        gyro, accel, wheel = self._gyro.tolist(), self._accel.tolist(), self._wheel.tolist()
-        est = self.estimator
-        if self._fresh:
-            est.start(gyro, accel, wheel)
-            self._fresh = False
-        else:
-            est.update(gyro, accel, wheel)
-        obs = self._obs
-        obs[self._att] = est.attitude()
-        obs[self._tail] = (*est.position, *est.velocity, *self._goal, *self._goal_vel)
-        return obs.copy()
-
-    # -- rewards, metrics, episode end ----------------------------------------------------
-    def _errors(self) -> tuple[float, float, float]:
-        """True position error [m], yaw error [rad] and tilt [rad]."""
-        x0, y0 = self._qpos[:2].tolist()
-        q = self._body_quat.tolist()
-        yaw, tilt = quat_yaw(q), quat_tilt(q)
-        gx, gy, gyaw = self._goal
-        return math.hypot(x0 - gx, y0 - gy), wrap_angle(yaw - gyaw), tilt
-
-    def _reward_terms(self, action: np.ndarray) -> dict[str, float]:
-        pos_err, yaw_err, tilt = self._errors()
-        t1, t2, t3 = self.applied[-1].tolist()
-        s1, s2, s3 = self._wheel_true.tolist()
-        dt, w = self.dt, self.weights
-        m = self._metrics
-        m["sq_error"] += pos_err * pos_err
-        m["energy"] += (abs(t1 * s1) + abs(t2 * s2) + abs(t3 * s3)) * dt
-        m["max_tilt"] = max(m["max_tilt"], tilt)
-        m["steps"] += 1
-        self._last = (pos_err, yaw_err, tilt)
-        effort = (t1 * t1 + t2 * t2 + t3 * t3) / WHEEL_TORQUE_LIMIT**2
-        return {
-            "reward_alive": w["alive"] * dt if tilt <= FALL_TILT else 0.0,
-            "reward_position": w["position"]
-            * 0.5
-            * dt
-            * (
-                tolerance(pos_err, 0.0, POSITION_MARGIN) + tolerance(pos_err, 0.0, self.goal_radius)
-            ),
-            "reward_yaw": -w["yaw"] * yaw_err * yaw_err * dt,
-            "reward_tilt": -w["tilt"] * tilt * tilt * dt,
-            "reward_effort": -w["effort"] * effort * dt,
-        }
-
-    def _terminated(self) -> bool:
-        return self._last[2] > FALL_TILT
-
-    def _step_info(self, info: dict[str, Any], terminated: bool, truncated: bool) -> None:
-        pos_err, yaw_err, tilt = self._last
-        info["position_error"], info["yaw_error"], info["tilt"] = pos_err, yaw_err, tilt
-        if self.task == "goto" and not self._reached:
-            self._reached = pos_err <= self.goal_radius and abs(yaw_err) <= self.yaw_tolerance
-        if terminated or truncated:
-            outcome = self._summary(terminated, info.get("diverged", False))
-            info.update(outcome)  # flat as well, as before outcome existed
-            self._report_outcome(info, outcome)
-
-    def _summary(self, terminated: bool, diverged: bool) -> dict[str, Any]:
-        """The episode's metrics and verdict, for its last step."""
-        pos_err, yaw_err, _ = self._last
-        m = self._metrics
-        rmse = math.sqrt(m["sq_error"] / max(1, m["steps"]))
-        fell = terminated and not diverged
-        if diverged:
-            reason = "diverged"
-        elif fell:
-            reason = "fell"
-        elif self.task == "goto":
-            ok = pos_err <= self.goal_radius and abs(yaw_err) <= self.yaw_tolerance
-            reason = "" if ok else ("far_from_goal" if self._reached else "timeout")
-        elif self.task == "joystick":
-            reason = "" if rmse <= self.tracking_tolerance else "far_from_goal"
-        else:
-            reason = "" if pos_err <= self.goal_radius else "far_from_goal"
-        return {
-            "is_success": reason == "",
-            "failure": reason,
-            "falls": int(fell),
-            "tracking_rmse": rmse,
-            "final_position_error": pos_err,
-            "final_yaw_error": yaw_err,
-            "max_tilt": m["max_tilt"],
-            "energy": m["energy"],
-            "episode_time": self._steps * self.physics_dt,
-        }
-
-    def _true_state(self) -> dict[str, Any]:
+    def _robot_state(self) -> dict[str, Any]:
         x, y = self._qpos[:2].tolist()
         vx, vy = self._qvel[:2].tolist()
         return {
@@ -744,7 +601,6 @@ class BallbotEnv(RobotEnv):
             "ball_velocity": (vx, vy),
             "body_quat": tuple(self._body_quat.tolist()),
             "wheel_speed": tuple(self._wheel_true.tolist()),
-            "goal": tuple(self._goal),
         }
 
     def nominal_model(self) -> BallbotNominalModel:
@@ -771,70 +627,6 @@ class BallbotEnv(RobotEnv):
             actuator={"type": act.type, "tau": act.tau_rise, "delay": act.delay.min},
             tilt_filter_time=self.tilt_filter_time,
             fall_tilt=FALL_TILT,
-            task=self.task,
+            task=self.task.name,
             mjcf=self.xml,
         )
-
-
-def _joystick_schedule(
-    rng: np.random.Generator, duration: float, speed: float, yaw_rate: float
-) -> tuple[list[float], list[tuple[float, ...]], list[tuple[float, ...]]]:
-    """Segment start times [s], goal poses at those times and goal rates of an operator.
-
-    Each 1-3 s segment holds the goal, ramps it at a random rate or steps it by up to
-    0.5 m and 45 deg; ramps turn back toward the start to keep the goal within 1.5 m.
-    """
-    starts, poses, rates = [0.0], [np.zeros(3)], []
-    t, pose = 0.0, np.zeros(3)
-    while True:
-        length = rng.uniform(1.0, 3.0)
-        kind = rng.choice(3)
-        rate = np.zeros(3)
-        if kind == 1:  # ramp
-            angle = rng.uniform(-math.pi, math.pi)
-            v = rng.uniform(0.3, 1.0) * speed
-            end = pose[:2] + v * length * np.array([math.cos(angle), math.sin(angle)])
-            if np.linalg.norm(end) > 1.5:
-                angle = math.atan2(-pose[1], -pose[0]) + rng.uniform(-0.5, 0.5)
-            rate[:2] = v * np.array([math.cos(angle), math.sin(angle)])
-            rate[2] = rng.uniform(-yaw_rate, yaw_rate)
-        rates.append(rate)
-        t += length
-        if t >= duration:
-            break
-        pose = pose + rate * length
-        if kind == 2:  # step
-            jump = rng.uniform(-0.5, 0.5, size=2)
-            if np.linalg.norm(pose[:2] + jump) > 1.5:
-                jump = -jump
-            pose[:2] += jump
-            pose[2] += rng.uniform(-math.pi / 4, math.pi / 4)
-        pose[2] = wrap_angle(pose[2])
-        starts.append(t)
-        poses.append(pose.copy())
-    return starts, [tuple(p.tolist()) for p in poses], [tuple(r.tolist()) for r in rates]
-
-
-REGISTRATIONS = {
-    "nocgym/Ballbot-Balance-v0": Registration(
-        "nocgym.envs.ballbot:BallbotEnv",
-        max_episode_steps=round(DURATION["balance"] * CONTROL_HZ),
-        kwargs={"task": "balance"},
-        tags=("leaderboard", "paper1", "ballbot"),
-        reference="nocgym.controllers.ballbot:BallbotLQR",
-    ),
-    "nocgym/Ballbot-GoTo-v0": Registration(
-        "nocgym.envs.ballbot:BallbotEnv",
-        max_episode_steps=round(DURATION["goto"] * CONTROL_HZ),
-        kwargs={"task": "goto", "pushes": False},
-        tags=("leaderboard", "paper1", "ballbot"),
-        reference="nocgym.controllers.ballbot:BallbotLQR",
-    ),
-    "nocgym/Ballbot-Joystick-v0": Registration(
-        "nocgym.envs.ballbot:BallbotEnv",
-        max_episode_steps=round(DURATION["joystick"] * CONTROL_HZ),
-        kwargs={"task": "joystick"},
-        tags=("leaderboard", "paper1", "ballbot"),
-        reference="nocgym.controllers.ballbot:BallbotLQR",
-    ),
-}
