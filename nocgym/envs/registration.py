@@ -58,12 +58,17 @@ _CASCADE = "nocgym.controllers.hexrotor:HexrotorCascade"
 _STANDING = "nocgym.controllers.standing:StandingController"
 
 
-def _ballbot(task: str, steps: int, **kwargs: Any) -> Registration:
+def _ballbot(
+    task: str,
+    steps: int,
+    tags: tuple[str, ...] = ("leaderboard", "paper1", "ballbot"),
+    **kwargs: Any,
+) -> Registration:
     return Registration(
         "nocgym.envs.ballbot:BallbotEnv",
         max_episode_steps=steps,
         kwargs={"task": task, **kwargs},
-        tags=("leaderboard", "paper1", "ballbot"),
+        tags=tags,
         reference=_LQR,
     )
 
@@ -100,6 +105,9 @@ ENVS: Mapping[str, Registration] = {
     "nocgym/Ballbot-Balance-v0": _ballbot("balance", 4000),
     "nocgym/Ballbot-GoTo-v0": _ballbot("goto", 2000, pushes=False),
     "nocgym/Ballbot-Joystick-v0": _ballbot("joystick", 6000),
+    "nocgym/Ballbot-FigureEight-v0": _ballbot(
+        "nocgym.envs.ballbot.figure_eight:FigureEight", 6000, ("paper1", "ballbot")
+    ),  # 30 s: not ranked
     # 10, 4, 3.5 and 4 s at 100 Hz
     "nocgym/Hexrotor-Hover-v0": _hexrotor("HexrotorHoverEnv", 1000),
     "nocgym/Hexrotor-GoTo-v0": _hexrotor("HexrotorGoToEnv", 400),
