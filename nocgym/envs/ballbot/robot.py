@@ -518,6 +518,11 @@ class BallbotEnv(RobotEnv):
         return quat_yaw(q), quat_tilt(q)
 
     @property
+    def tilt(self) -> float:
+        """True tilt of the upper body from the vertical [rad]."""
+        return quat_tilt(self._body_quat.tolist())
+
+    @property
     def wheel_torques(self) -> list[float]:
         """Torques the wheel motors delivered over the last physics step [N m]."""
         return self.applied[-1].tolist()
@@ -567,7 +572,7 @@ class BallbotEnv(RobotEnv):
         obs[self._odometry] = (*est.position, *est.velocity)
 
     def _terminated(self) -> bool:
-        if self.yaw_and_tilt()[1] > FALL_TILT:
+        if self.tilt > FALL_TILT:
             self._failure = "fell"
             return True
         return super()._terminated()
