@@ -894,7 +894,7 @@ def _steps(seconds: float) -> int:
 
 REGISTRATIONS = {
     "nocgym/Fiducial-Localization-v0": Registration(
-        "nocgym.envs.fiducial:FiducialLocalizationEnv",
+        "nocgym.envs.fiducial.robot:FiducialLocalizationEnv",
         max_episode_steps=_steps(LAYOUTS["table"].duration),
         tags=("leaderboard", "paper7", "fiducial"),
         reference="nocgym.estimation.policy:FiducialEKFPolicy",
