@@ -195,10 +195,10 @@ def test_reward_is_the_negative_error_of_the_estimate():
     _, r1, _, _, info = env.step(off)
     assert r0 <= 0 and abs(r0) < 1e-3
     assert info["position_error"] == pytest.approx(0.1, abs=0.01)
-    assert r1 == pytest.approx(-env.weights[0] * info["position_error"] * env.dt, rel=0.2)
+    assert r1 == pytest.approx(-env.task.weights[0] * info["position_error"] * env.dt, rel=0.2)
     none = np.zeros(11)
     _, r2, _, _, info = env.step(none)
-    assert r2 == pytest.approx(-env.missing_penalty * env.dt) and not info["estimate_valid"]
+    assert r2 == pytest.approx(-env.task.missing_penalty * env.dt) and not info["estimate_valid"]
 
 
 def test_the_rendered_camera_and_the_detector_model_agree():
