@@ -9,6 +9,7 @@ from nocgym.envs.fiducial.robot import (
     DetectionWriter,
     FiducialLocalizationEnv,
     detection_blocks,
+    rig_nominal_model,
 )
 from nocgym.envs.fiducial.scene import (
     CAMERA_POSITION,
@@ -48,6 +49,7 @@ __all__ = [
     "camera_rotations",
     "detection_blocks",
     "random_trajectory",
+    "rig_nominal_model",
     "tag_box",
     "tag_elements",
     "texture_folder",

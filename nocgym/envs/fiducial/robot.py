@@ -473,34 +473,53 @@ class FiducialLocalizationEnv(RobotEnv):
         super().close()
 
     def nominal_model(self) -> FiducialNominalModel:
-        accel, gyro = self.profile.sensor("accel"), self.profile.sensor("gyro")
-        cam = self.camera_model
         size = {t.size for t in self.layout.tags}
         if len(size) != 1:
             raise ValueError("the layout's tags must share one size")
-        k = cam.matrix
-        k.setflags(write=False)
-        rot = CAMERA_ROTATION.copy()
-        rot.setflags(write=False)
-        return FiducialNominalModel(
-            camera_matrix=k,
-            width=cam.width,
-            height=cam.height,
-            camera_rate=cam.rate,
-            pixel_noise=cam.pixel_noise,
-            camera_position=CAMERA_POSITION,
-            camera_rotation=rot,
-            tag_size=size.pop(),
-            tag_family=TAG_FAMILY,
-            reference_tag=self.layout.reference,
-            imu_rate=gyro.rate or float(PHYSICS_HZ),
-            accel_noise_density=accel.noise_density,
-            accel_bias_density=accel.bias_density,
-            accel_bias_init=accel.bias_init_std,
-            gyro_noise_density=gyro.noise_density,
-            gyro_bias_density=gyro.bias_density,
-            gyro_bias_init=gyro.bias_init_std,
-            gravity=GRAVITY,
+        return rig_nominal_model(
+            self.profile,
+            self.camera_model,
+            (CAMERA_POSITION, CAMERA_ROTATION),
+            self.layout,
             control_dt=self.dt,
             max_tags=self.obs_layout["tag_valid"].size,
+            tag_size=size.pop(),
         )
+
+
+def rig_nominal_model(
+    profile: HardwareProfile,
+    camera: CameraModel,
+    extrinsics: tuple[Any, np.ndarray],
+    layout: TagLayout,
+    **fields: Any,
+) -> FiducialNominalModel:
+    """The spec sheet of a camera-IMU rig: the camera's intrinsics and nominal
+    ``extrinsics`` (position, R_BV in the IMU frame), the IMU of ``profile`` (sensors
+    ``accel`` and ``gyro``), the layout's reference tag; ``fields`` adds the rest
+    (``control_dt``, ``max_tags``, ``tag_size`` or ``tag_map``...)."""
+    accel, gyro = profile.sensor("accel"), profile.sensor("gyro")
+    k = camera.matrix
+    k.setflags(write=False)
+    rot = np.array(extrinsics[1])
+    rot.setflags(write=False)
+    return FiducialNominalModel(
+        **{"tag_size": layout.tags[0].size, **fields},
+        camera_matrix=k,
+        width=camera.width,
+        height=camera.height,
+        camera_rate=camera.rate,
+        pixel_noise=camera.pixel_noise,
+        camera_position=extrinsics[0],
+        camera_rotation=rot,
+        tag_family=TAG_FAMILY,
+        reference_tag=layout.reference,
+        imu_rate=gyro.rate or float(PHYSICS_HZ),
+        accel_noise_density=accel.noise_density,
+        accel_bias_density=accel.bias_density,
+        accel_bias_init=accel.bias_init_std,
+        gyro_noise_density=gyro.noise_density,
+        gyro_bias_density=gyro.bias_density,
+        gyro_bias_init=gyro.bias_init_std,
+        gravity=GRAVITY,
+    )
