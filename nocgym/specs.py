@@ -146,6 +146,8 @@ class QuadrupedNominalModel:
     joint_names: tuple[str, ...]
     foot_frames: tuple[str, ...]
     foot_radius: float  # m
+    # m, centre of each foot's sphere in its foot frame (``foot_frames``' order)
+    foot_centres: tuple[tuple[float, float, float], ...]
     total_mass: float  # kg
     standing_pose: tuple[float, ...]  # rad
     standing_height: float  # m, base height with the feet on flat ground

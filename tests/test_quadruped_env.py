@@ -32,7 +32,7 @@ def test_the_reference_policy_stands_10_s_under_pushes_and_the_plank(robot):
     _, info = run(env, policy.act)
     assert info["time"] == pytest.approx(10.0)
     assert env.pushes, "the nominal Stand pushes the trunk"
-    assert info["true_state"]["plank_height"] == pytest.approx(env.plank_height)
+    assert info["true_state"]["plank_height"] == pytest.approx(env.task.plank_height)
     outcome = info["outcome"]
     assert outcome["falls"] == 0 and info["is_success"], outcome
     assert outcome["max_orientation_error"] < 0.2
@@ -53,14 +53,14 @@ def test_without_torque_the_robot_collapses(cls):
 def test_the_plank_lifts_the_foot_it_rises_under():
     env = HyQEnv(action_units="physical", profile="ideal", pushes=False)
     env.reset(seed=3)
-    start, foot, _ = env._plank_event
+    start, foot, _ = env.task._plank_event
     geom = env._foot_geoms[foot]
     before = env.data.geom_xpos[geom, 2]
     policy = StandingController(env)
     obs = env._observation()
     for _ in range(round((start + 1.0) / env.dt)):
         obs, *_ = env.step(policy.act(obs))
-    assert env.data.geom_xpos[geom, 2] - before == pytest.approx(env.plank_height, abs=0.01)
+    assert env.data.geom_xpos[geom, 2] - before == pytest.approx(env.task.plank_height, abs=0.01)
     others = [g for i, g in enumerate(env._foot_geoms) if i != foot]
     assert np.all(np.abs(env.data.geom_xpos[others, 2] - before) < 0.02)
 

@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from nocgym.assets import quadrupeds as assets
 from nocgym.controllers import _nmpc
 from nocgym.geometry import quat_to_euler
 
@@ -71,12 +70,12 @@ def quadruped_model(
     if tuple(names) != tuple(spec.joint_names):
         raise ValueError(f"{spec.urdf}: joint order {names} differs from the env's")
     feet_joints, feet_offsets = [], []
-    for frame_name in spec.foot_frames:
+    for frame_name, centre in zip(spec.foot_frames, spec.foot_centres, strict=True):
         if not model.existFrame(frame_name):
             raise ValueError(f"{spec.urdf}: no frame {frame_name!r} for a foot")
         frame = model.frames[model.getFrameId(frame_name)]
         feet_joints.append(int(frame.parentJoint))
-        feet_offsets.append(frame.placement.act(assets.foot_centre(spec.robot, frame_name)))
+        feet_offsets.append(frame.placement.act(np.asarray(centre, dtype=float)))
     placements = model.jointPlacements[1:]
     inertias = model.inertias[1:]
     return _nmpc.QuadrupedModel(
