@@ -8,6 +8,7 @@ import pytest
 
 import nocgym
 from nocgym.analysis.quadruped_stability import free_shank_margin, stand
+from nocgym.assets import quadrupeds
 from nocgym.controllers.standing import StandingController
 from nocgym.envs.quadruped import ANYmalEnv, HyQEnv
 from nocgym.sim import _hardware
@@ -42,8 +43,9 @@ def test_the_reference_policy_stands_10_s_under_pushes_and_the_plank(robot):
 
 @pytest.mark.parametrize("cls", ROBOTS)
 def test_without_torque_the_robot_collapses(cls):
-    env = cls(action_mode="torque", action_units="physical", profile="nominal", plank=False,
-              pushes=False)
+    env = cls(
+        action_mode="torque", action_units="physical", profile="nominal", plank=False, pushes=False
+    )
     _, info = run(env, lambda obs: np.zeros(12), seconds=3.0)
     assert info["time"] < 3.0 and info["failure"] == "fell"
     assert info["outcome"]["fall_cause"] in ("trunk_contact", "collapsed")
@@ -88,7 +90,10 @@ def test_a_longer_actuator_delay_shifts_the_torque_response():
         profile = {"extends": "nominal", "actuator": {"delay": delay}}
         env = HyQEnv(
             action_units="physical",
-            profile=profile, action_mode="torque", pushes=False, plank=False,
+            profile=profile,
+            action_mode="torque",
+            pushes=False,
+            plank=False,
         )
         env.reset(seed=0)
         hold = env._gravity_torque.copy()
@@ -207,6 +212,9 @@ def test_the_spec_sheet_names_the_urdf_the_robot_was_built_from():
     assert spec.reference and model.urdf.endswith("anymal_c_simple_description/urdf/anymal.urdf")
     assert model.total_mass == pytest.approx(env.total_mass)
     assert model.actuator["type"] == "series_elastic"
+    # The foot spheres' centres the solvers' model needs, from the URDF the robot was built of.
+    for foot, centre in zip(model.foot_frames, model.foot_centres, strict=True):
+        assert centre == tuple(quadrupeds.foot_centre("anymal", foot).tolist())
     assert model.physics_dt == pytest.approx(1 / 2000) and model.control_dt == pytest.approx(
         1 / 400
     )
