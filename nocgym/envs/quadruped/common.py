@@ -128,7 +128,7 @@ class QuadrupedTask(Task[QuadrupedEnv]):
     # -- episode --------------------------------------------------------------------------
     def reset(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
         env = self.env
-        env.stand_in(rng, float(options.get("joint_offset", INITIAL_OFFSET)))
+        env.place_standing(rng, float(options.get("joint_offset", INITIAL_OFFSET)))
         self._plank_event: tuple[float, int, tuple[float, float]] | None = None
         if self.plank:
             start = float(rng.uniform(2.0, min(6.0, max(2.0, self.duration - 1.0))))

@@ -355,7 +355,7 @@ class QuadrupedEnv(RobotEnv):
         return command, self._gravity_torque.copy()
 
     # -- named state (true, for tasks) -----------------------------------------------------
-    def stand_in(self, rng: np.random.Generator, offset: float) -> None:
+    def place_standing(self, rng: np.random.Generator, offset: float) -> None:
         """Puts the robot at rest in the standing pose, each joint off by up to ``offset``
         rad, its lowest foot on the ground, and hides the markers."""
         if not 0 <= offset <= 0.5:
