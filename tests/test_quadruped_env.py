@@ -8,6 +8,7 @@ import pytest
 
 import nocgym
 from nocgym.analysis.quadruped_stability import free_shank_margin, stand
+from nocgym.assets import quadrupeds
 from nocgym.controllers.standing import StandingController
 from nocgym.envs.quadruped import ANYmalEnv, HyQEnv
 from nocgym.sim import _hardware
@@ -32,7 +33,7 @@ def test_the_reference_policy_stands_10_s_under_pushes_and_the_plank(robot):
     _, info = run(env, policy.act)
     assert info["time"] == pytest.approx(10.0)
     assert env.pushes, "the nominal Stand pushes the trunk"
-    assert info["true_state"]["plank_height"] == pytest.approx(env.plank_height)
+    assert info["true_state"]["plank_height"] == pytest.approx(env.task.plank_height)
     outcome = info["outcome"]
     assert outcome["falls"] == 0 and info["is_success"], outcome
     assert outcome["max_orientation_error"] < 0.2
@@ -42,8 +43,9 @@ def test_the_reference_policy_stands_10_s_under_pushes_and_the_plank(robot):
 
 @pytest.mark.parametrize("cls", ROBOTS)
 def test_without_torque_the_robot_collapses(cls):
-    env = cls(action_mode="torque", action_units="physical", profile="nominal", plank=False,
-              pushes=False)
+    env = cls(
+        action_mode="torque", action_units="physical", profile="nominal", plank=False, pushes=False
+    )
     _, info = run(env, lambda obs: np.zeros(12), seconds=3.0)
     assert info["time"] < 3.0 and info["failure"] == "fell"
     assert info["outcome"]["fall_cause"] in ("trunk_contact", "collapsed")
@@ -53,14 +55,14 @@ def test_without_torque_the_robot_collapses(cls):
 def test_the_plank_lifts_the_foot_it_rises_under():
     env = HyQEnv(action_units="physical", profile="ideal", pushes=False)
     env.reset(seed=3)
-    start, foot, _ = env._plank_event
+    start, foot, _ = env.task._plank_event
     geom = env._foot_geoms[foot]
     before = env.data.geom_xpos[geom, 2]
     policy = StandingController(env)
     obs = env._observation()
     for _ in range(round((start + 1.0) / env.dt)):
         obs, *_ = env.step(policy.act(obs))
-    assert env.data.geom_xpos[geom, 2] - before == pytest.approx(env.plank_height, abs=0.01)
+    assert env.data.geom_xpos[geom, 2] - before == pytest.approx(env.task.plank_height, abs=0.01)
     others = [g for i, g in enumerate(env._foot_geoms) if i != foot]
     assert np.all(np.abs(env.data.geom_xpos[others, 2] - before) < 0.02)
 
@@ -88,7 +90,10 @@ def test_a_longer_actuator_delay_shifts_the_torque_response():
         profile = {"extends": "nominal", "actuator": {"delay": delay}}
         env = HyQEnv(
             action_units="physical",
-            profile=profile, action_mode="torque", pushes=False, plank=False,
+            profile=profile,
+            action_mode="torque",
+            pushes=False,
+            plank=False,
         )
         env.reset(seed=0)
         hold = env._gravity_torque.copy()
@@ -207,6 +212,9 @@ def test_the_spec_sheet_names_the_urdf_the_robot_was_built_from():
     assert spec.reference and model.urdf.endswith("anymal_c_simple_description/urdf/anymal.urdf")
     assert model.total_mass == pytest.approx(env.total_mass)
     assert model.actuator["type"] == "series_elastic"
+    # The foot spheres' centres the solvers' model needs, from the URDF the robot was built of.
+    for foot, centre in zip(model.foot_frames, model.foot_centres, strict=True):
+        assert centre == tuple(quadrupeds.foot_centre("anymal", foot).tolist())
     assert model.physics_dt == pytest.approx(1 / 2000) and model.control_dt == pytest.approx(
         1 / 400
     )
