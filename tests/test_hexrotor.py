@@ -16,8 +16,7 @@ from nocgym.envs.hexrotor import (
     K_N,
     MASS,
     TILTED_WINDOW,
-    HexrotorHoverEnv,
-    HexrotorWindowEnv,
+    HexrotorEnv,
 )
 
 IDS = sorted(  # the ids of the hexrotor module (the fiducial variant has its own tests)
@@ -66,7 +65,7 @@ def test_the_four_ids_are_registered_with_their_documented_durations():
 
 # -- physics ---------------------------------------------------------------------------------
 def test_hover_speed_holds_the_vehicle_in_place():
-    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
+    env = HexrotorEnv(action_units="physical", profile="ideal")
     _, info = env.reset(seed=0)
     start = info["true_state"]["position"]
     for _ in range(200):
@@ -97,7 +96,7 @@ def _moment(delta_thrust):
     ],
 )
 def test_unequal_rotor_speeds_turn_the_vehicle_as_the_geometry_says(name, signs, axis, sign):
-    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
+    env = HexrotorEnv(action_units="physical", profile="ideal")
     env.reset(seed=0, options={"start_yaw": 0.0})
     speeds = HOVER + 15.0 * np.array(signs)
     t = 0.05
@@ -111,7 +110,7 @@ def test_unequal_rotor_speeds_turn_the_vehicle_as_the_geometry_says(name, signs,
 
 
 def test_the_allocation_is_the_wrench_mujoco_applies():
-    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
+    env = HexrotorEnv(action_units="physical", profile="ideal")
     env.reset(seed=0, options={"start_yaw": 0.0})
     model = env.nominal_model()
     speeds = HOVER + np.array([30.0, -10.0, 5.0, 20.0, -25.0, 0.0])
@@ -128,7 +127,7 @@ def test_the_allocation_is_the_wrench_mujoco_applies():
 
 
 def test_nominal_model_matches_the_simulated_vehicle_not_its_randomization():
-    env = HexrotorHoverEnv(action_units="physical", profile="harsh")
+    env = HexrotorEnv(action_units="physical", profile="harsh")
     spec = env.nominal_model()
     body = env.model.body("firefly").id
     assert env.model.body_subtreemass[body] == pytest.approx(spec.mass)
@@ -138,12 +137,12 @@ def test_nominal_model_matches_the_simulated_vehicle_not_its_randomization():
         masses.add(round(float(env.model.body_subtreemass[body]), 9))
         assert env.nominal_model() == spec
     assert len(masses) == 3 and spec.mass == MASS
-    nominal = HexrotorHoverEnv(action_units="physical").nominal_model()
+    nominal = HexrotorEnv(action_units="physical").nominal_model()
     assert (nominal.tau_rise, nominal.tau_fall) == (0.025, 0.025)
     assert nominal.mocap_latency == pytest.approx(0.015)
     assert (nominal.mocap_rate, nominal.gyro_rate, nominal.control_dt) == (100.0, 200.0, 0.01)
     # Composite inertia about the CoM, from MuJoCo's mass matrix at the body origin.
-    env = HexrotorHoverEnv(action_units="physical", profile="ideal")
+    env = HexrotorEnv(action_units="physical", profile="ideal")
     env.reset(seed=0, options={"start_yaw": 0.0})
     full = np.zeros((6, 6))
     mujoco.mj_fullM(env.model, env.data, full)
@@ -153,7 +152,7 @@ def test_nominal_model_matches_the_simulated_vehicle_not_its_randomization():
 
 
 def test_episodes_start_in_hover_with_the_rotors_spun_up():
-    env = HexrotorHoverEnv(action_units="physical", profile="nominal")
+    env = HexrotorEnv(action_units="physical", profile="nominal")
     obs, info = env.reset(seed=1, options={"start_position": [0.2, -0.1, 1.2]})
     state = info["true_state"]
     np.testing.assert_allclose(state["rotor_speed"], HOVER, rtol=2e-3)
@@ -168,7 +167,7 @@ def test_a_motion_capture_frame_is_delayed_and_lost_as_a_whole():
     frame = {"rate": 100.0, "delay": [0.01, 0.02], "dropout": 0.2}
     quat = {"rate": 100.0, "frame_with": "mocap_position"}
     profile = {"extends": "ideal", "sensors": {"mocap_position": frame, "mocap_quat": quat}}
-    env = HexrotorHoverEnv(action_units="physical", profile=profile)
+    env = HexrotorEnv(action_units="physical", profile=profile)
     layout = env.obs_layout
     lags = set()
     for seed in range(4):
@@ -179,9 +178,7 @@ def test_a_motion_capture_frame_is_delayed_and_lost_as_a_whole():
         for k in range(1, len(obs)):
             p, q = obs[k][layout["position"].slice], obs[k][layout["quat"].slice]
             j = next(
-                j
-                for j in range(k, -1, -1)
-                if np.array_equal(np.float32(truth[j]["position"]), p)
+                j for j in range(k, -1, -1) if np.array_equal(np.float32(truth[j]["position"]), p)
             )
             np.testing.assert_allclose(q, truth[j]["quat"], atol=1e-7)  # the same frame
             stale = np.array_equal(obs[k][:7], obs[k - 1][:7])
@@ -195,7 +192,7 @@ def test_a_motion_capture_frame_is_delayed_and_lost_as_a_whole():
 
 
 def test_observed_quaternion_is_normalised_and_noisy():
-    env = HexrotorHoverEnv(action_units="physical", profile="nominal")
+    env = HexrotorEnv(action_units="physical", profile="nominal")
     obs, infos = fly(env, lambda o: np.full(6, HOVER), steps=100)
     q = obs[:, env.obs_layout["quat"].slice]
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
@@ -206,12 +203,12 @@ def test_observed_quaternion_is_normalised_and_noisy():
 
 def test_mocap_sensors_must_share_their_frame_settings():
     with pytest.raises(ValueError, match="takes its delay and dropout from 'mocap_position'"):
-        HexrotorHoverEnv(
+        HexrotorEnv(
             action_units="physical",
-            profile={"extends": "nominal", "sensors": {"mocap_quat": {"delay": 0.005}}}
+            profile={"extends": "nominal", "sensors": {"mocap_quat": {"delay": 0.005}}},
         )
     with pytest.raises(ValueError, match="not its rate"):
-        HexrotorHoverEnv(
+        HexrotorEnv(
             action_units="physical",
             profile={"extends": "nominal", "sensors": {"mocap_quat": {"rate": 50.0}}},
         )
@@ -229,7 +226,7 @@ def test_observation_layout_has_units_and_task_blocks():
     np.testing.assert_allclose(blocks["window_position"], TILTED_WINDOW.centre)
     np.testing.assert_allclose(blocks["window_quat"], TILTED_WINDOW.quat)
     np.testing.assert_allclose(blocks["window_size"], [0.85, 0.4])
-    assert blocks["pass_time"][0] == u.pass_time
+    assert blocks["pass_time"][0] == u.task.pass_time
 
 
 # -- rewards and reports -----------------------------------------------------------------------
@@ -251,7 +248,7 @@ def test_reward_is_the_sum_of_its_terms(env_id):
 
 
 def test_the_env_truncates_itself_at_its_duration_with_a_summary():
-    env = HexrotorWindowEnv(action_units="physical", window="left")  # no TimeLimit wrapper
+    env = HexrotorEnv("window", action_units="physical", window="left")  # no TimeLimit wrapper
     ctrl = HexrotorCascade(env)
     obs, _ = env.reset(seed=0)
     for _ in range(349):
@@ -304,7 +301,7 @@ def test_the_reference_rolls_through_the_tilted_window():
     for seed in (0, 1):
         _, infos = fly(env, reference(env), seed)
         out = infos[-1]["outcome"]
-        assert out["success"], out["failure"]
+        assert out["is_success"], out["failure"]
         p = out["pass"]
         assert p["window"] == "right" and p["roll"] == pytest.approx(math.radians(-30), abs=0.1)
         assert p["offset_error"] < 0.12 and abs(p["time_error"]) < 0.05
@@ -323,7 +320,7 @@ def test_a_pass_reports_position_roll_and_time_errors():
     u, v = HORIZONTAL_WINDOW.offset(p["position"])
     assert p["offset"] == pytest.approx((u, v)) and p["offset_error"] < 0.08
     assert abs(p["time_error"]) < 0.1 and abs(p["roll_error"]) < 0.1
-    assert p["time"] == pytest.approx(env.unwrapped.pass_time + p["time_error"])
+    assert p["time"] == pytest.approx(env.unwrapped.task.pass_time + p["time_error"])
     assert last["reward_crash"] == 0.0
     step = next(i for i in infos if "pass" in i)
     assert step["reward_pass"] == 5.0 and 0 < step["reward_precision"] <= 5.0
@@ -377,7 +374,7 @@ def test_reference_holds_a_hover_within_5_cm_rms_in_nominal():
     for seed in (0, 1, 2):
         _, infos = fly(env, reference(env), seed)
         assert infos[-1]["is_success"] and len(infos) == 1001
-        target = env.unwrapped.target_position
+        target = env.unwrapped.task.target_position
         err = [np.linalg.norm(i["true_state"]["position"] - target) for i in infos[1:]]
         assert math.sqrt(np.mean(np.square(err))) < 0.05
 

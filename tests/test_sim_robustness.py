@@ -18,7 +18,7 @@ def test_a_mujoco_error_in_the_loop_raises_instead_of_ending_the_process(monkeyp
             '<mujoco model="firefly">', '<mujoco model="firefly"><size memory="6K"/>', 1
         ),
     )
-    env = hexrotor.HexrotorHoverEnv(action_units="physical", profile="ideal")
+    env = hexrotor.HexrotorEnv(action_units="physical", profile="ideal")
     env.reset(seed=0)
     with pytest.raises(RuntimeError, match="MuJoCo stopped inside the physics loop"):
         for _ in range(400):

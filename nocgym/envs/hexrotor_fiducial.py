@@ -13,27 +13,16 @@ from nocgym.envs.fiducial import (
     CAMERA_PRESETS,
     MAX_TAGS,
     DetectionWriter,
+    add_tags,
     detection_blocks,
-    tag_elements,
+    xml_with_textures,
 )
 from nocgym.envs.fiducial_tags import CameraModel, ModelDetector, Tag, TagLayout
-from nocgym.envs.hexrotor import (
-    GRAVITY,
-    HOVER_SECONDS,
-    HOVER_SPEED,
-    K_N,
-    PHYSICS_HZ,
-    HexrotorHoverEnv,
-    build_mjcf,
-)
-from nocgym.envs.registration import Registration
+from nocgym.envs.hexrotor import GRAVITY, HOVER_SPEED, K_N, PHYSICS_HZ, HexrotorEnv, build_root
 from nocgym.geometry import matrix_to_quat
 from nocgym.sim import HardwareProfile
-from nocgym.specs import (
-    IMU_HEAD_BLOCKS,
-    FiducialNominalModel,
-    HexrotorFiducialNominalModel,
-)
+from nocgym.sim.task import Task
+from nocgym.specs import IMU_HEAD_BLOCKS, FiducialNominalModel, HexrotorFiducialNominalModel
 from nocgym.tags import TAG_FAMILY
 
 CONTROL_HZ = 200  # the IMU rate: one IMU sample per policy step
@@ -58,47 +47,47 @@ def hover_layout() -> TagLayout:
     )  # fmt: skip
 
 
-class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
-    """Hold a pose with the Firefly hexrotor on a camera and an IMU, without motion capture.
+class HexrotorFiducialEnv(HexrotorEnv):
+    """The Firefly hexrotor on a camera and an IMU, without motion capture.
 
     ## Description
-    ``HexrotorHoverEnv``'s task and vehicle, but the motion-capture blocks are gone: the
-    vehicle carries the VI-sensor (an accelerometer and the gyro at 200 Hz, a camera
-    under the hull looking down at 20 Hz) and 25 AprilTag 36h11 tags (0.16 m) lie on
-    the floor in a 5 x 5 grid, 0.45 m apart, tag 0 at the origin aligned with the world
-    (the workspace frame is the world frame). The tag poses are surveyed:
+    ``HexrotorEnv``'s vehicle and tasks (by default ``hover``), but the motion-capture
+    blocks are gone: the vehicle carries the VI-sensor (an accelerometer and the gyro at
+    200 Hz, a camera under the hull looking down at 20 Hz) and 25 AprilTag 36h11 tags
+    (0.16 m) lie on the floor in a 5 x 5 grid, 0.45 m apart, tag 0 at the origin aligned
+    with the world (the workspace frame is the world frame). The tag poses are surveyed:
     ``nominal_model().rig.tag_map`` has them. A policy must estimate the vehicle's state
     from the IMU and the detections, e.g. ``nocgym.estimation.policy.FiducialCascade``
     (the Paper VII EKF feeding ``HexrotorCascade``). Detections follow the model of
-    ``FiducialLocalizationEnv`` (camera presets ``CAMERA_PRESETS`` by profile name).
+    ``FiducialLocalizationEnv`` (camera presets ``CAMERA_PRESETS`` by profile name;
+    ``camera=`` a ``CameraModel`` or a dict of changes to the preset).
 
     ## Observation space
     | block | unit | frame | description |
     |---|---|---|---|
     | ``accel``, ``gyro`` | m/s^2, rad/s | body | IMU at 200 Hz (body origin) |
     | ``time`` | s | | time since the episode started |
-    | ``target_position``, ``target_quat`` | m, - | world | pose to hold |
+    | the task's blocks | | | e.g. ``target_position``, ``target_quat`` of ``hover`` |
     | ``frame_new`` ... ``tag_corners`` | | image | detection slots (``FiducialLocalizationEnv``) |
 
     ## Timing
     Physics, rotor lag and sensors at 1 kHz; the policy at 200 Hz (``dt = 0.005``), one
     IMU sample per step; a camera frame every 10th step.
 
-    Actions, rewards, starting state, episode end and ``info``: as ``HexrotorHoverEnv``
-    (``success_rms`` 0.1 m). Profiles (``profiles/hexrotor_fiducial.toml``): the rotors
-    and gusts of the hexrotor presets, the IMU of the fiducial presets.
+    Actions, rewards, starting state, episode end and ``info``: as ``HexrotorEnv`` and
+    its task; the outcome adds ``frames_without_tags`` (the fraction of camera frames
+    that saw no tag). Profiles (``profiles/hexrotor_fiducial.toml``): the rotors and gusts
+    of the hexrotor presets, the IMU of the fiducial presets.
     """
 
     robot = "hexrotor_fiducial"
     control_hz: ClassVar[int] = CONTROL_HZ
     head_blocks: ClassVar[list[tuple]] = IMU_HEAD_BLOCKS
-    task_blocks: ClassVar[list[tuple]] = [
-        *HexrotorHoverEnv.task_blocks,
-        *detection_blocks(MAX_TAGS),
-    ]
+    tail_blocks: ClassVar[list[tuple]] = detection_blocks(MAX_TAGS)
 
     def __init__(
         self,
+        task: str | Task = "hover",
         profile: str | dict[str, Any] | HardwareProfile = "nominal",
         camera: CameraModel | dict[str, Any] | None = None,
         **kwargs: Any,
@@ -108,34 +97,29 @@ class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
         base = CAMERA_PRESETS.get(name, CAMERA_PRESETS["nominal"])
         base = replace(base, extrinsic_position_error=0.0, extrinsic_angle_error=0.0)
         self.camera_model = replace(base, **camera) if isinstance(camera, dict) else camera or base
-        super().__init__(profile=profile, **kwargs)
+        super().__init__(task, profile, **kwargs)
         self._writer = DetectionWriter(self.obs_layout, self._obs)
         self._cam_site = self.model.site("camera").id
         self._detector = ModelDetector(self.model, self.layout, self.camera_model, self._body)
         self._frame_steps = round(PHYSICS_HZ / self.camera_model.rate)
         self._frame_at = -1
-        self.frames_without_tags = 0
+        self.frames_without_tags = self._frames = 0
 
     def _build_xml(self) -> str:
-        xml = build_mjcf(self.windows)
-        assets, geoms = tag_elements(self.layout)
+        root = build_root(self.windows)
+        add_tags(root, self.layout)
+        body = root.find("body", "firefly")
         q = matrix_to_quat(CAMERA_ROTATION)
         # MuJoCo's camera looks along -z.
         q_cam = matrix_to_quat(CAMERA_ROTATION @ np.diag([1.0, -1.0, -1.0]))
-        pos = " ".join(map(str, CAMERA_POSITION))
-        onboard = (
-            f'<site name="camera" pos="{pos}" quat="{" ".join(map(str, q))}" size="0.005"/>'
-            f'<camera name="onboard" pos="{pos}" quat="{" ".join(map(str, q_cam))}" '
-            f'fovy="{self.camera_model.fovy}"/>'
+        pos = list(CAMERA_POSITION)
+        body.insert("site", 0, name="camera", pos=pos, quat=list(q), size=[0.005])
+        body.insert(
+            "camera", 1, name="onboard", pos=pos, quat=list(q_cam), fovy=self.camera_model.fovy
         )
-        body = '<body name="firefly" pos="0 0 1">'
-        for anchor in ("<asset>", "<worldbody>", body, "<sensor>"):
-            if xml.count(anchor) != 1:
-                raise RuntimeError(f"the hexrotor model has no single {anchor!r} to extend")
-        xml = xml.replace("<asset>", "<asset>\n" + assets)
-        xml = xml.replace("<worldbody>", "<worldbody>\n" + geoms)
-        xml = xml.replace(body, body + onboard)
-        return xml.replace("<sensor>", '<sensor>\n<accelerometer name="accel" site="imu"/>')
+        # The IMU's accelerometer is the model's first sensor, before the motion capture's.
+        root.sensor.insert("accelerometer", 0, name="accel", site="imu")
+        return xml_with_textures(root)
 
     def _sensor_blocks(self) -> dict[str, list[str]]:
         return {
@@ -149,14 +133,13 @@ class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
         # reads the thrust that holds the vehicle, not free fall.
         self.data.ctrl[:] = K_N * HOVER_SPEED**2
         self._frame_at = -1
-        self.frames_without_tags = 0
-        self._frames = 0
+        self.frames_without_tags = self._frames = 0
 
     def _before_physics(self) -> None:
         self._writer.clear()
         super()._before_physics()
 
-    def _observation(self) -> np.ndarray:
+    def _observe_robot(self, obs: np.ndarray) -> None:
         # A camera frame every 10th step, from the state after physics (once per step).
         if self._steps % self._frame_steps == 0 and self._frame_at != self._steps:
             self._frame_at = self._steps
@@ -172,10 +155,13 @@ class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
             self._writer.write(dets)
             self._frames += 1
             self.frames_without_tags += not dets
-        return super()._observation()
+        super()._observe_robot(obs)
 
-    def _task_metrics(self) -> dict[str, Any]:
-        return {"frames_without_tags": self.frames_without_tags / max(self._frames, 1)}
+    def _robot_metrics(self) -> dict[str, Any]:
+        return {
+            **super()._robot_metrics(),
+            "frames_without_tags": self.frames_without_tags / max(self._frames, 1),
+        }
 
     def nominal_model(self) -> HexrotorFiducialNominalModel:
         base = super().nominal_model()
@@ -212,13 +198,3 @@ class HexrotorFiducialHoverEnv(HexrotorHoverEnv):
         # No motion capture: the controller gets the estimate now, without a latency.
         values.update(mocap_rate=cam.rate, mocap_latency=0.0)
         return HexrotorFiducialNominalModel(**values, rig=rig)
-
-
-REGISTRATIONS = {
-    "nocgym/Hexrotor-FiducialHover-v0": Registration(
-        "nocgym.envs.hexrotor_fiducial:HexrotorFiducialHoverEnv",
-        max_episode_steps=round(HOVER_SECONDS * CONTROL_HZ),
-        tags=("leaderboard", "paper7", "hexrotor", "fiducial"),
-        reference="nocgym.estimation.policy:FiducialCascade",
-    ),
-}

@@ -68,10 +68,11 @@ def _ballbot(task: str, steps: int, **kwargs: Any) -> Registration:
     )
 
 
-def _hexrotor(cls: str, steps: int) -> Registration:
+def _hexrotor(task: str, steps: int) -> Registration:
     return Registration(
-        f"nocgym.envs.hexrotor:{cls}",
+        "nocgym.envs.hexrotor:HexrotorEnv",
         max_episode_steps=steps,
+        kwargs={"task": task},
         tags=("leaderboard", "paper1", "hexrotor"),
         reference=_CASCADE,
     )
@@ -101,10 +102,10 @@ ENVS: Mapping[str, Registration] = {
     "nocgym/Ballbot-GoTo-v0": _ballbot("goto", 2000, pushes=False),
     "nocgym/Ballbot-Joystick-v0": _ballbot("joystick", 6000),
     # 10, 4, 3.5 and 4 s at 100 Hz
-    "nocgym/Hexrotor-Hover-v0": _hexrotor("HexrotorHoverEnv", 1000),
-    "nocgym/Hexrotor-GoTo-v0": _hexrotor("HexrotorGoToEnv", 400),
-    "nocgym/Hexrotor-Window-v0": _hexrotor("HexrotorWindowEnv", 350),
-    "nocgym/Hexrotor-TwoWindow-v0": _hexrotor("HexrotorTwoWindowEnv", 400),
+    "nocgym/Hexrotor-Hover-v0": _hexrotor("hover", 1000),
+    "nocgym/Hexrotor-GoTo-v0": _hexrotor("goto", 400),
+    "nocgym/Hexrotor-Window-v0": _hexrotor("window", 350),
+    "nocgym/Hexrotor-TwoWindow-v0": _hexrotor("two_window", 400),
     # stand, squat jump, walk-to 10 s, trot 20 s; HyQ at 250 Hz, ANYmal at 400 Hz
     "nocgym/HyQ-Stand-v0": _quadruped("hyq", "stand", 2500, "paper4"),
     "nocgym/HyQ-Trot-v0": _quadruped("hyq", "trot", 5000, "paper4"),
@@ -120,8 +121,9 @@ ENVS: Mapping[str, Registration] = {
         reference="nocgym.estimation.policy:FiducialEKFPolicy",
     ),
     "nocgym/Hexrotor-FiducialHover-v0": Registration(
-        "nocgym.envs.hexrotor_fiducial:HexrotorFiducialHoverEnv",
+        "nocgym.envs.hexrotor_fiducial:HexrotorFiducialEnv",
         max_episode_steps=2000,  # 10 s at 200 Hz
+        kwargs={"task": "hover"},
         tags=("leaderboard", "paper7", "hexrotor", "fiducial"),
         reference="nocgym.estimation.policy:FiducialCascade",
     ),
