@@ -116,7 +116,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     # MuJoCo offers only the velocity (a wheel on a ball joint has no angle to read).
     integrated_sensors: ClassVar[frozenset[str]] = frozenset()
     obs_layout: ObsLayout
-    task: Task = Task()  # what an env that defines its task in its own hooks runs: nothing
+    task: Task
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         # Every env's constructor arguments pass the common checks (finite, bounded,
@@ -137,7 +137,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         action_low: np.ndarray,
         action_high: np.ndarray,
         profile: str | dict[str, Any] | HardwareProfile,
-        task: Task | None = None,
+        task: Task,
         action_units: str = "normalized",
         action_nominal: np.ndarray | None = None,
         render_mode: str | None = None,
@@ -158,9 +158,10 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"render_mode {render_mode!r} is not supported; use 'rgb_array'")
         self.physics_dt = physics_dt
         self.decimation = decimation
-        if task is not None:
-            self.task = task
-            self.duration = task.duration
+        if not isinstance(task, Task):
+            raise TypeError(f"task must be a nocgym.sim.task.Task, got {type(task).__name__}")
+        self.task = task
+        self.duration = task.duration
         self._bound_task: Task | None = None
         self._failure = ""
         self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
@@ -259,7 +260,7 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         rng = self.np_random
         mujoco.mj_resetData(self.model, self.data)
         task = self.task
-        if isinstance(task, Task) and self._bound_task is not task:
+        if self._bound_task is not task:
             task.bind(self)  # once the robot is whole: its accessors exist
             self._bound_task = task
         self.randomized = self._randomizer.apply(rng)
@@ -416,8 +417,8 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         )
 
     # -- hooks: the robot's, and the task's through them -----------------------------------
-    # A robot that runs a ``Task`` (``self.task``) leaves the task's hooks to it; the older
-    # envs that define tasks in the class override them.
+    # The task's hooks reach it through these; a robot overrides one to add its own part
+    # (robot-level failures, estimates, markers) and calls the base for the task's.
     def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
         """Sets the initial state in ``self.data`` and draws the task (goals, schedules)."""
         self.task.reset(rng, options)
