@@ -28,11 +28,11 @@ def test_a_task_is_found_by_name_by_path_or_given_built():
 def test_unknown_tasks_and_misplaced_options_are_refused_by_name():
     with pytest.raises(ValueError, match=r"unknown task 'jump'.*\['steps'\]"):
         resolve_task("jump", KNOWN, {})
-    with pytest.raises(ValueError, match="not a nocgym.sim.task.Task subclass"):
+    with pytest.raises(ValueError, match=r"not a nocgym\.sim\.task\.Task subclass"):
         resolve_task("nocgym.envs.joint.robot:JointEnv", KNOWN, {})
     with pytest.raises(TypeError, match="pass them to the task's constructor"):
         resolve_task(TrackSteps(), KNOWN, {"step_size": 0.2})
-    with pytest.raises(TypeError, match="task 'steps'.*yaw_weight"):
+    with pytest.raises(TypeError, match=r"task 'steps'.*yaw_weight"):
         gym.make("nocgym/Joint-v0", yaw_weight=1.0)
 
 
