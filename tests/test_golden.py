@@ -7,8 +7,6 @@ random actions, in physical action units.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
@@ -34,21 +32,7 @@ def test_env_replays_its_golden_trace(env_id):
             np.testing.assert_array_equal(got["rewards"], trace[f"{name}/rewards"])
             np.testing.assert_array_equal(got["terms"], trace[f"{name}/terms"])
             np.testing.assert_array_equal(got["flags"], trace[f"{name}/flags"])
-            assert _comparable(got["outcome"], str(trace[f"{name}/outcome"])) == str(
-                trace[f"{name}/outcome"]
-            ), f"{name}: outcome changed"
+            assert got["outcome"] == str(trace[f"{name}/outcome"]), f"{name}: outcome changed"
     finally:
         env.close()
 
-
-def _comparable(outcome: str, recorded: str) -> str:
-    """The outcome without the schema's headline keys where the trace predates them.
-
-    ``task_error`` must then repeat the metric ``task_error_metric`` names.
-    """
-    got, old = json.loads(outcome), json.loads(recorded)
-    if got is None or old is None or "task_error" in old:
-        return outcome
-    assert got["task_error"] == got[got["task_error_metric"]]
-    del got["task_error"], got["task_error_metric"]
-    return json.dumps(got, sort_keys=True)
