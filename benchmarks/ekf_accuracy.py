@@ -35,9 +35,9 @@ def _layout(name: str, seeds: list[int], duration: float | None, figure: bool) -
     env = FiducialLocalizationEnv(layout=name, profile="nominal", duration=duration)
     runs = []
     for seed in seeds:
-        ekf = FiducialEKFPolicy(env)
+        ekf = FiducialEKFPolicy.from_env(env)
         rec = run_localization(env, ekf, seed)
-        base = run_localization(env, VisionOnlyPolicy(env), seed)
+        base = run_localization(env, VisionOnlyPolicy.from_env(env), seed)
         s = summary(rec, ekf.ekf)
         v = summary(base)
         same = trajectory_errors(rec, base.valid)

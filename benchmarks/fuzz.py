@@ -273,11 +273,13 @@ class Fuzzer:
     def kwargs(self, env_id: str, n: int) -> None:
         import inspect
 
-        spec = gym.spec(env_id)
-        module, name = spec.entry_point.split(":")
-        cls = getattr(__import__(module, fromlist=[name]), name)
+        # The robot's arguments and its task's (which the env passes on).
+        env = gym.make(env_id)
+        owners = (type(env.unwrapped), type(env.unwrapped.task))
+        env.close()
         params = [
             p.name
+            for cls in owners
             for p in inspect.signature(cls.__init__).parameters.values()
             if isinstance(p.default, float) and not isinstance(p.default, bool)
         ]

@@ -35,7 +35,7 @@ def realtime_factor(env_id: str, kwargs: dict, sim_seconds: float, policy: str) 
     env = gym.make(env_id, profile="nominal", **kwargs)
     u = env.unwrapped
     obs, _ = env.reset(seed=0)
-    controller = StandingController(env) if policy == "reference" else None
+    controller = StandingController.from_env(env) if policy == "reference" else None
     hold = u.action_scaling.to_env(np.array(u.facts.standing_pose))
     steps = max(1, round(sim_seconds / u.dt))
     start = time.perf_counter()

@@ -64,7 +64,7 @@ def main(quick: bool = False) -> bool:
         profiles = ("ideal", "nominal", "harsh") if env_id.endswith("Stand-v0") else ("nominal",)
         for profile in profiles:
             env = gym.make(env_id, profile=profile)
-            policy = StandingController(env)
+            policy = StandingController.from_env(env)
             start = time.perf_counter()
             runs = [episode(env, policy, seed) for seed in seeds]
             wall = time.perf_counter() - start

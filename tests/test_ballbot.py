@@ -167,12 +167,12 @@ def test_lqr_model_has_the_pendulum_modes_and_a_stable_closed_loop():
     assert a.shape == (15, 15) and b.shape == (15, 3)
     magnitudes = np.abs(np.linalg.eigvals(a))
     assert np.sum(magnitudes > 1 + 1e-4) == 2  # the body falls about x and about y
-    assert np.abs(np.linalg.eigvals(BallbotLQR(env).closed_loop)).max() < 1.0
+    assert np.abs(np.linalg.eigvals(BallbotLQR.from_env(env).closed_loop)).max() < 1.0
 
 
 def test_reference_controller_balances_30_s_under_pushes():
     env = BallbotEnv(action_units="physical", task="balance", duration=30.0)
-    info, _ = run(env, BallbotLQR(env), seed=11)
+    info, _ = run(env, BallbotLQR.from_env(env), seed=11)
     assert len(env.pushes) >= 5
     assert all(20.0 <= np.linalg.norm(w[:3]) <= 60.0 for *_, w in env.pushes)
     outcome = info["outcome"]
@@ -184,14 +184,14 @@ def test_reference_controller_balances_30_s_under_pushes():
 def test_reference_controller_balance_success_rate():
     """>= 90 % success; over 20 seeds (0-19) it is 100 % (see the report command)."""
     env = BallbotEnv(action_units="physical", task="balance")
-    policy = BallbotLQR(env)
+    policy = BallbotLQR.from_env(env)
     wins = [run(env, policy, seed)[0]["is_success"] for seed in range(10)]
     assert np.mean(wins) >= 0.9
 
 
 def test_reference_controller_reaches_goto_goals():
     env = BallbotEnv(action_units="physical", task="goto")
-    policy = BallbotLQR(env)
+    policy = BallbotLQR.from_env(env)
     for seed in range(3):
         info, obs = run(env, policy, seed)
         assert info["is_success"], info
@@ -203,7 +203,7 @@ def test_reference_controller_reaches_goto_goals():
 
 def test_reference_controller_follows_the_joystick():
     env = BallbotEnv(action_units="physical", task="joystick")
-    info, _ = run(env, BallbotLQR(env), seed=1)
+    info, _ = run(env, BallbotLQR.from_env(env), seed=1)
     assert info["is_success"] and info["outcome"]["falls"] == 0
     assert info["outcome"]["tracking_rmse"] <= 0.4
     assert info["outcome"]["task_error"] == info["outcome"]["tracking_rmse"]
@@ -212,7 +212,7 @@ def test_reference_controller_follows_the_joystick():
 # -- estimator and observation -------------------------------------------------------------
 def test_onboard_estimates_track_the_truth_while_driving():
     env = BallbotEnv(action_units="physical", task="goto", profile="nominal")
-    policy = BallbotLQR(env)
+    policy = BallbotLQR.from_env(env)
     obs, _ = env.reset(seed=2)
     blocks = env.obs_layout.decode(obs)
     np.testing.assert_array_equal(blocks["ball_position"], 0.0)
@@ -229,7 +229,7 @@ def test_onboard_estimates_track_the_truth_while_driving():
 
 def test_encoder_speeds_are_quantized_and_the_imu_is_noisy():
     env = BallbotEnv(action_units="physical", profile="nominal")
-    policy = BallbotLQR(env)
+    policy = BallbotLQR.from_env(env)
     obs, _ = env.reset(seed=0)
     gyro_errors = []
     for _ in range(200):
@@ -261,7 +261,7 @@ def test_layout_names_units_and_goal_blocks():
 
 def test_joystick_goal_ramps_and_steps_within_reach():
     env = BallbotEnv(action_units="physical", task="joystick")
-    _, obs = run(env, BallbotLQR(env), seed=4)
+    _, obs = run(env, BallbotLQR.from_env(env), seed=4)
     goal = env.obs_layout.decode(obs)["goal"]
     rate = env.obs_layout.decode(obs)["goal_velocity"]
     jumps = np.hypot(*np.diff(goal[:, :2], axis=0).T)
@@ -281,7 +281,7 @@ def test_joystick_goal_ramps_and_steps_within_reach():
 # -- rewards, metrics, verdicts ------------------------------------------------------------
 def test_reward_is_the_sum_of_its_terms():
     env = BallbotEnv(action_units="physical", task="goto")
-    policy = BallbotLQR(env)
+    policy = BallbotLQR.from_env(env)
     obs, _ = env.reset(seed=3)
     for _ in range(100):
         obs, reward, _, _, info = env.step(policy.act(obs))
@@ -309,7 +309,7 @@ def test_position_reward_falls_with_the_distance_to_the_goal():
 
 def test_final_step_reports_the_episode():
     env = BallbotEnv(action_units="physical", task="balance", duration=2.0)
-    info, _ = run(env, BallbotLQR(env), seed=0)
+    info, _ = run(env, BallbotLQR.from_env(env), seed=0)
     for key in (
         "is_success",
         "failure",
@@ -330,11 +330,11 @@ def test_final_step_reports_the_episode():
     assert outcome["task_error_metric"] == "tracking_rmse"
     # A GoTo the robot never gets to is a timeout.
     goto = BallbotEnv(action_units="physical", task="goto", duration=1.0)
-    info, _ = run(goto, BallbotLQR(goto), seed=0, options={"goal": (1.5, 0.0, 0.0)})
+    info, _ = run(goto, BallbotLQR.from_env(goto), seed=0, options={"goal": (1.5, 0.0, 0.0)})
     assert not info["is_success"] and info["failure"] == "timeout"
     # A balance goal the robot cannot get to in time: far from the goal.
     far = BallbotEnv(action_units="physical", task="balance", duration=1.0, pushes=False)
-    info, _ = run(far, BallbotLQR(far), seed=0, options={"goal": (1.0, 0.0, 0.0)})
+    info, _ = run(far, BallbotLQR.from_env(far), seed=0, options={"goal": (1.0, 0.0, 0.0)})
     assert not info["is_success"] and info["failure"] == "far_from_goal"
     assert info["outcome"]["falls"] == 0 and info["outcome"]["final_position_error"] > 0.2
 

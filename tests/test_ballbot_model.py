@@ -240,7 +240,7 @@ def test_state_from_observation_follows_the_true_state(spec):
     from nocgym.controllers.ballbot import BallbotLQR
 
     env = BallbotEnv(task="goto", profile="ideal", pushes=False)
-    policy = BallbotLQR(env)
+    policy = BallbotLQR.from_env(env)
     obs, _ = env.reset(seed=0, options={"goal": (0.5, 0.3, 1.0)})
     worst, yaw = np.zeros(10), None
     for _ in range(300):

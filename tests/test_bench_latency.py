@@ -59,7 +59,7 @@ def test_a_compute_lag_eats_the_gain_margin():
 
     def worst_settle_error(lag):
         env = gym.make("nocgym/Joint-v0", profile="nominal")
-        pd = JointPD(env, scale=12)
+        pd = JointPD.from_env(env, scale=12)
         obs, _ = env.reset(seed=3)
         while True:
             env.unwrapped.set_command_lag(lag)

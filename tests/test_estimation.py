@@ -175,7 +175,7 @@ def test_nan_imu_samples_are_refused_and_the_estimate_stays_finite():
 @pytest.fixture(scope="module")
 def table_run():
     env = FiducialLocalizationEnv(layout="table", duration=30.0)
-    policy = FiducialEKFPolicy(env)
+    policy = FiducialEKFPolicy.from_env(env)
     rec = run_localization(env, policy, seed=1)
     return rec, policy.ekf
 
@@ -202,9 +202,9 @@ def test_the_filter_is_not_overconfident_in_its_corner_innovations(table_run):
 @pytest.fixture(scope="module")
 def sparse_runs():
     env = FiducialLocalizationEnv(layout="sparse", duration=40.0)
-    ekf = FiducialEKFPolicy(env)
+    ekf = FiducialEKFPolicy.from_env(env)
     a = run_localization(env, ekf, seed=1)
-    b = run_localization(env, VisionOnlyPolicy(env), seed=1)
+    b = run_localization(env, VisionOnlyPolicy.from_env(env), seed=1)
     return a, b, ekf.ekf
 
 

@@ -4,22 +4,22 @@ import gymnasium as gym
 import numpy as np
 
 import nocgym  # noqa: F401  (registers the envs)
-from nocgym.estimation.policy import EstimatorController, FiducialCascade, MocapView
+from nocgym.estimation.policy import EstimatorController, FiducialCascade, mocap_layout
 
 
-def test_the_view_gives_a_motion_capture_controller_its_blocks_and_the_task():
+def test_a_motion_capture_controller_gets_its_head_blocks_and_the_task_s():
     env = gym.make("nocgym/Hexrotor-FiducialHover-v0")
-    view = MocapView(env)
-    names = view.obs_layout.names()
+    names = mocap_layout(env.unwrapped.obs_layout).names()
     assert names[:4] == ["position", "quat", "gyro", "time"]
-    assert "target_position" in names and "tag_corners" not in names
-    assert view.nominal_model().control_dt == env.unwrapped.dt == 0.005
-    assert view.nominal_model().rig.tag_map[0][0].tolist() == [0.0, 0.0, 0.002]
+    assert "target_position" in names and "tag_corners" not in names and "accel" not in names
+    spec = env.unwrapped.nominal_model()
+    assert spec.control_dt == env.unwrapped.dt == 0.005
+    assert spec.rig.tag_map[0][0].tolist() == [0.0, 0.0, 0.002]
 
 
 def test_fiducial_hover_holds_position_within_10_cm_rms_in_nominal():
     env = gym.make("nocgym/Hexrotor-FiducialHover-v0", profile="nominal")
-    policy = FiducialCascade(env)
+    policy = FiducialCascade.from_env(env)
     obs, _ = env.reset(seed=1)
     policy.reset()
     errors = []
@@ -41,8 +41,8 @@ def test_the_composition_takes_the_mpc_policy_as_well():
 
     env = gym.make("nocgym/Hexrotor-FiducialHover-v0", duration=1.0)
     # The published hexrotor cost solves every 10 ms: every other 5 ms step here.
-    policy = EstimatorController(
-        env, lambda view: MPCPolicy(view, cost={"solver": {"resolve_every": 2}})
+    policy = EstimatorController.from_env(
+        env, lambda *plant: MPCPolicy.from_spec(*plant, cost={"solver": {"resolve_every": 2}})
     )
     obs, _ = env.reset(seed=0)
     policy.reset()

@@ -41,7 +41,7 @@ def fly(env, policy, seed=0, options=None, steps=None):
 
 
 def reference(env):
-    ctrl = HexrotorCascade(env)
+    ctrl = HexrotorCascade.from_env(env)
     return ctrl.act
 
 
@@ -233,7 +233,7 @@ def test_observation_layout_has_units_and_task_blocks():
 @pytest.mark.parametrize("env_id", IDS)
 def test_reward_is_the_sum_of_its_terms(env_id):
     env = gym.make(env_id)
-    ctrl = HexrotorCascade(env)
+    ctrl = HexrotorCascade.from_env(env)
     obs, _ = env.reset(seed=0)
     energy = 0.0
     for _ in range(150):
@@ -249,7 +249,7 @@ def test_reward_is_the_sum_of_its_terms(env_id):
 
 def test_the_env_truncates_itself_at_its_duration_with_a_summary():
     env = HexrotorEnv("window", action_units="physical", window="left")  # no TimeLimit wrapper
-    ctrl = HexrotorCascade(env)
+    ctrl = HexrotorCascade.from_env(env)
     obs, _ = env.reset(seed=0)
     for _ in range(349):
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs))
@@ -272,7 +272,7 @@ def test_zero_thrust_falls_and_reports_the_crash():
 
 def test_flying_into_the_wall_is_a_wall_collision():
     env = gym.make("nocgym/Hexrotor-Window-v0")
-    ctrl = HexrotorCascade(env)
+    ctrl = HexrotorCascade.from_env(env)
     aim = env.unwrapped.obs_layout["window_position"].slice
 
     def into_the_wall(obs):
@@ -289,7 +289,7 @@ def test_flying_into_the_wall_is_a_wall_collision():
 
 def test_a_level_pass_hits_the_tilted_frame():
     env = gym.make("nocgym/Hexrotor-Window-v0")
-    level = HexrotorCascade(env, roll_through=False)
+    level = HexrotorCascade.from_env(env, roll_through=False)
     for seed in (0, 1):
         _, infos = fly(env, level.act, seed)
         assert infos[-1]["failure"] == "collision:frame"
@@ -343,7 +343,7 @@ def test_two_windows_switch_the_target_and_the_reference_replans():
 
 def test_passing_the_other_window_is_a_miss():
     env = gym.make("nocgym/Hexrotor-TwoWindow-v0")
-    ctrl = HexrotorCascade(env)
+    ctrl = HexrotorCascade.from_env(env)
     aim = env.unwrapped.obs_layout["window_position"].slice
 
     def wrong_window(obs):

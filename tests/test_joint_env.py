@@ -331,7 +331,7 @@ def test_episode_summary_scores_every_hold():
     unstable = JointEnv(action_units="physical", profile="starleth")
     from nocgym.controllers import JointPD
 
-    pd_x3 = JointPD(unstable, scale=3.0)
+    pd_x3 = JointPD.from_env(unstable, scale=3.0)
     obs, _ = unstable.reset(seed=0)
     while True:
         obs, _, terminated, truncated, info = unstable.step(pd_x3.act(obs))

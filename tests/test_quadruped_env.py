@@ -29,7 +29,7 @@ def run(env, policy, seconds=None, **reset):
 @pytest.mark.parametrize("robot", ["HyQ", "ANYmal"])
 def test_the_reference_policy_stands_10_s_under_pushes_and_the_plank(robot):
     env = gym.make(f"nocgym/{robot}-Stand-v0", profile="nominal").unwrapped
-    policy = StandingController(env)
+    policy = StandingController.from_env(env)
     _, info = run(env, policy.act)
     assert info["time"] == pytest.approx(10.0)
     assert env.pushes, "the nominal Stand pushes the trunk"
@@ -58,7 +58,7 @@ def test_the_plank_lifts_the_foot_it_rises_under():
     start, foot, _ = env.task._plank_event
     geom = env._foot_geoms[foot]
     before = env.data.geom_xpos[geom, 2]
-    policy = StandingController(env)
+    policy = StandingController.from_env(env)
     obs = env._observation()
     for _ in range(round((start + 1.0) / env.dt)):
         obs, *_ = env.step(policy.act(obs))
@@ -71,7 +71,7 @@ def test_the_encoders_are_quantized_and_their_velocities_differenced():
     quantum = 2 * math.pi / 80000  # HyQ's nominal encoders
     env = HyQEnv(action_units="physical", profile="nominal")
     layout = env.obs_layout
-    policy = StandingController(env)
+    policy = StandingController.from_env(env)
     obs, _ = run(env, policy.act, seconds=0.5)
     counts = obs[layout["joint_position"].slice] / quantum
     # float32 observations: counts near 2e4 carry up to 2e-3 counts of rounding.
@@ -80,7 +80,7 @@ def test_the_encoders_are_quantized_and_their_velocities_differenced():
     steps = obs[layout["joint_velocity"].slice] / (quantum / env.physics_dt)
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-6 + 2e-7 * np.abs(steps).max())
     ideal = HyQEnv(action_units="physical", profile="ideal")
-    obs, _ = run(ideal, StandingController(ideal).act, seconds=0.5)
+    obs, _ = run(ideal, StandingController.from_env(ideal).act, seconds=0.5)
     counts = obs[layout["joint_position"].slice] / quantum
     assert np.abs(counts - np.round(counts)).max() > 0.05
 
@@ -124,7 +124,7 @@ def test_the_series_elastic_spring_deflects_under_load():
     assert y[200] - y[199] == pytest.approx(-act.stiffness * 0.01, rel=0.02)
     assert y[-1] == pytest.approx(20.0, abs=0.01)  # the motor loop restores the load
     # Standing, the knee springs carry the weight: the torque sensing reads the load.
-    run(env, StandingController(env).act, seconds=1.0)
+    run(env, StandingController.from_env(env).act, seconds=1.0)
     torque = env._obs[env.obs_layout["joint_torque"].slice]
     # How the feet share the weight is not fixed (four feet), so only signs and sizes.
     assert np.array_equal(np.sign(torque), np.sign(env._gravity_torque))
@@ -135,7 +135,7 @@ def test_the_series_elastic_spring_deflects_under_load():
 def test_the_estimate_is_not_the_truth_but_close_to_it(cls):
     env = cls(profile="nominal", plank=False, pushes=False)
     layout = env.obs_layout
-    obs, info = run(env, StandingController(env).act, seconds=2.0)
+    obs, info = run(env, StandingController.from_env(env).act, seconds=2.0)
     est = obs[layout["base_position"].slice]
     true = np.array(info["true_state"]["base_position"])
     assert 0 < np.abs(est - true).max() < 0.05
@@ -175,7 +175,7 @@ def test_standing_still_neither_trots_nor_jumps_nor_arrives():
         ("nocgym/HyQ-WalkTo-v0", "far_from_goal"),
     ):
         env = gym.make(env_id).unwrapped
-        _, info = run(env, StandingController(env).act)
+        _, info = run(env, StandingController.from_env(env).act)
         assert info["failure"] == failure and info["outcome"]["falls"] == 0
     assert info["outcome"]["final_position_error"] == pytest.approx(2.0, abs=0.05)
 
@@ -225,7 +225,7 @@ def test_a_push_off_at_the_commanded_times_is_scored_as_jumps():
         "nocgym/HyQ-SquatJump-v0", action_mode="pd_ff", action_units="physical"
     ).unwrapped
     layout = env.obs_layout
-    policy = StandingController(env)
+    policy = StandingController.from_env(env)
 
     def push_off(obs):
         action = policy.act(obs)

@@ -84,7 +84,7 @@ def step_response(
     """Times [s] and true position error [m] of the scaled PD after a target step at t=0."""
     env = JointEnv(profile=profile, step_interval=duration + 1.0)
     obs, _ = env.reset(seed=seed, options={"targets": [step]})
-    policy = JointPD(env, scale=scale)
+    policy = JointPD.from_env(env, scale=scale)
     n = round(duration / env.dt)
     t, err = np.empty(n), np.empty(n)
     for k in range(n):

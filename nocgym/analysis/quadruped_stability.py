@@ -106,7 +106,7 @@ def stand(
         def act(_obs: np.ndarray) -> np.ndarray:
             return hold
     else:
-        act = StandingController(env).act
+        act = StandingController.from_env(env).act
     n = round(duration / env.dt)
     keep = n // 3
     middle, velocity, torque, saturated = [], [], [], 0

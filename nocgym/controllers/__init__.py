@@ -4,8 +4,10 @@
   compiled core ``_nmpc``: integrators with exact sensitivities, tracking, waypoint and
   soft-constraint costs, LQR/DARE) and ``MPCPolicy`` (the receding-horizon policy for
   the ballbot, hexrotor and joint envs, costs in ``controllers/costs/*.toml``).
-- Classic reference controllers, built as ``Cls(env)`` with ``reset()`` and
-  ``act(obs) -> action``; each env's registration names its own (``nocgym.ENVS[id]``).
+- Classic reference controllers (``nocgym.controllers.base.Controller``), built from an
+  observation layout, a spec sheet and an action scaling, or ``Cls.from_env(env)``, with
+  ``reset()`` and ``act(obs) -> action``; each env's registration names its own
+  (``nocgym.ENVS[id]``).
 """
 
 from nocgym.controllers.ballbot import BallbotLQR

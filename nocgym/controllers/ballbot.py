@@ -1,6 +1,6 @@
 """LQR about upright: the reference balance and go-to controller of the ballbot (Paper I).
 
-The design uses only ``env.unwrapped.nominal_model()`` and the observation:
+The design uses only the spec sheet (``nominal_model()``) and the observation:
 
 1. build the nominal MJCF model without rolling friction (the thesis model neglects it),
    let the ball settle on the floor contact and linearize one physics step at rest with
@@ -29,12 +29,14 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 import scipy.linalg
 
+from nocgym.controllers.base import Controller
 from nocgym.geometry import wrap_angle
+from nocgym.sim.actions import ActionScaling
+from nocgym.sim.layout import ObsLayout
 
 if TYPE_CHECKING:
     from nocgym.specs import BallbotNominalModel
@@ -68,7 +70,7 @@ def linearize_upright(spec: BallbotNominalModel) -> tuple[np.ndarray, np.ndarray
     return a_s[np.ix_(keep, keep)], b_s[keep]
 
 
-class BallbotLQR:
+class BallbotLQR(Controller):
     """Balance and goal tracking by LQR on the ballbot env's estimates.
 
     ``u = u_ff - K [e_p, tilt - lean_ff, e_yaw, e_v, rates]`` with the errors to the
@@ -82,7 +84,9 @@ class BallbotLQR:
 
     def __init__(
         self,
-        env: gym.Env,
+        obs_layout: ObsLayout,
+        spec: BallbotNominalModel,
+        action_scaling: ActionScaling | None = None,
         position: float = 0.3,
         tilt: float = 0.05,
         yaw: float = 0.3,
@@ -96,15 +100,12 @@ class BallbotLQR:
         max_yaw_rate: float = 1.0,
         max_lag: float = 0.5,
     ) -> None:
-        base = env.unwrapped
-        if base.action_mode != "torque":
+        super().__init__(obs_layout, spec, action_scaling)
+        if spec.action_mode != "torque":
             raise ValueError("BallbotLQR commands wheel torques: use action_mode='torque'")
-        spec = base.nominal_model()
-        layout = base.obs_layout
-        self.spec = spec
+        layout = obs_layout
         self.dt = spec.control_dt
         self.limit = spec.torque_limit
-        self._scaling = base.action_scaling
         self.max_speed, self.max_accel, self.max_jerk = max_speed, max_accel, max_jerk
         self.velocity_time = velocity_time
         self.max_yaw_rate, self.max_lag = max_yaw_rate, max_lag
@@ -217,4 +218,4 @@ class BallbotLQR:
             ]
         )
         u = self.accel_torque @ (ahx, ahy) - self.gain @ err
-        return self._scaling.to_env(np.clip(u, -self.limit, self.limit))
+        return self.to_env(np.clip(u, -self.limit, self.limit))

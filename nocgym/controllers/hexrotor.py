@@ -12,11 +12,12 @@ import itertools
 import math
 from collections import deque
 
-import gymnasium as gym
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
+from nocgym.controllers.base import Controller
 from nocgym.geometry import cross, quat_to_matrix, quat_yaw, so3_exp, so3_log, wrap_angle
+from nocgym.sim.actions import ActionScaling
 from nocgym.sim.layout import ObsLayout
 from nocgym.specs import HexrotorNominalModel
 
@@ -158,11 +159,12 @@ class MocapEstimator:
         self._accel.append(a if disturbance is None else a + disturbance)
 
 
-class HexrotorCascade:
+class HexrotorCascade(Controller):
     """Cascaded PD control of the Firefly from its observations: the hexrotor reference.
 
-    Built as ``HexrotorCascade(env)``; ``reset()`` between episodes (a new episode is
-    also detected from the ``time`` block), ``act(obs)`` returns six rotor speeds.
+    Built from a layout and spec sheet, or ``HexrotorCascade.from_env(env)``; ``reset()``
+    between episodes (a new episode is also detected from the ``time`` block),
+    ``act(obs)`` returns six rotor speeds.
 
     Estimation: ``MocapEstimator`` (only the observation and ``nominal_model()``).
 
@@ -184,7 +186,9 @@ class HexrotorCascade:
 
     def __init__(
         self,
-        env: gym.Env,
+        obs_layout: ObsLayout,
+        spec: HexrotorNominalModel,
+        action_scaling: ActionScaling | None = None,
         *,
         position_gains: tuple[float, float, float] = (16.0, 7.0, 8.0),
         attitude_frequency: float = 14.0,
@@ -199,12 +203,11 @@ class HexrotorCascade:
         position_noise: float = 0.001,
         attitude_correction: float = 0.3,
     ) -> None:
-        u = env.unwrapped
-        if u.action_mode != "rotor_speed":
+        super().__init__(obs_layout, spec, action_scaling)
+        if spec.action_mode != "rotor_speed":
             raise ValueError("HexrotorCascade commands rotor speeds: use action_mode='rotor_speed'")
-        self.model = m = u.nominal_model()
-        self.layout = layout = u.obs_layout
-        self._scaling = u.action_scaling
+        self.model = m = spec
+        layout = obs_layout
         self.kp, self.kd, self.ki = position_gains
         wn, z = attitude_frequency, attitude_damping
         self.k_r = np.array([wn * wn, wn * wn, yaw_frequency**2])
@@ -222,7 +225,7 @@ class HexrotorCascade:
         kind = task_of(layout)
         self.task = "window" if kind == "two-window" else kind
         if self.task is None:
-            raise ValueError(f"HexrotorCascade does not know the task of {type(u).__name__}")
+            raise ValueError(f"HexrotorCascade knows no task with the blocks {layout.names()}")
         # Task blocks follow the common head; a change in them means a new plan.
         self._task_slice = slice(layout["time"].start + 1, layout.size)
         self.reset()
@@ -331,4 +334,4 @@ class HexrotorCascade:
         scale = float(np.clip(ratio.min(initial=1.0), 0.0, 1.0))
         f = np.clip(f0 + scale * fz, 0.0, self.f_max)
         self.estimator.command(f)
-        return self._scaling.to_env(np.sqrt(f / m.k_n))
+        return self.to_env(np.sqrt(f / m.k_n))

@@ -7,14 +7,17 @@ encoders and the base attitude estimate.
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 import pinocchio as pin
 
 from nocgym.assets.quadrupeds import gravity_compensation
+from nocgym.controllers.base import Controller
+from nocgym.sim.actions import ActionScaling
+from nocgym.sim.layout import ObsLayout
+from nocgym.specs import QuadrupedNominalModel
 
 
-class StandingController:
+class StandingController(Controller):
     """Holds the nominal standing pose: ``tau = kp (q* - q) - kd dq + tau_g(q)``.
 
     ``tau_g`` is ``gravity_compensation`` on the four feet at the measured joint angles
@@ -32,13 +35,14 @@ class StandingController:
 
     def __init__(
         self,
-        env: gym.Env,
+        obs_layout: ObsLayout,
+        spec: QuadrupedNominalModel,
+        action_scaling: ActionScaling | None = None,
         scale: float = 1.0,
         kp: float | None = None,
         kd: float | None = None,
     ) -> None:
-        u = env.unwrapped
-        spec = u.nominal_model()
+        super().__init__(obs_layout, spec, action_scaling)
         if not np.isfinite(scale) or scale < 0:
             raise ValueError(f"scale must be finite and >= 0, got {scale!r}")
         self.mode = spec.action_mode
@@ -51,17 +55,20 @@ class StandingController:
         self.env_kp = spec.kp
         if self.mode == "position" and self.env_kp <= 0:
             raise ValueError("the position mode needs the env's joint_kp > 0")
-        self._scaling = u.action_scaling
-        self.low, self.high = self._scaling.low, self._scaling.high
-        layout = u.obs_layout
+        # The env's bounds, else the torque limit (the targets unbounded).
+        if action_scaling is not None:
+            self.low, self.high = action_scaling.low, action_scaling.high
+        else:
+            self.high = np.full(len(self.pose) * (2 if self.mode == "pd_ff" else 1), np.inf)
+            if self.mode != "position":
+                self.high[-len(self.pose) :] = spec.torque_limit
+            self.low = -self.high
+        layout = obs_layout
         self._q = layout["joint_position"].slice
         self._dq = layout["joint_velocity"].slice
         self._quat = layout["base_quat"].slice
         self._pos = layout["base_position"].slice
         self._config = np.zeros(self.model.nq)
-
-    def reset(self) -> None:
-        """Nothing to forget between episodes."""
 
     def gravity_torques(self, obs: np.ndarray) -> np.ndarray:
         """``tau_g`` at the measured joint angles and estimated base pose [N m]."""
@@ -81,4 +88,4 @@ class StandingController:
         else:
             q, dq = obs[self._q], obs[self._dq]
             action = self.kp * (self.pose - q) - self.kd * dq + tau_g
-        return self._scaling.to_env(np.clip(action, self.low, self.high))
+        return self.to_env(np.clip(action, self.low, self.high))

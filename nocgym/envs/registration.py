@@ -28,7 +28,7 @@ class Registration:
 
     Tags drive suites (``leaderboard`` ids are in the default benchmark). ``reference``
     is the ``module:Class`` of the env's classic reference controller: built as
-    ``Class(env)``, it has ``reset()`` and ``act(obs) -> action``.
+    ``Class.from_env(env)``, it has ``reset()`` and ``act(obs) -> action``.
     """
 
     entry_point: str
@@ -49,7 +49,7 @@ class Registration:
         if self.reference is None:
             raise ValueError("this env has no reference controller")
         module, name = self.reference.split(":")
-        return getattr(importlib.import_module(module), name)(env)
+        return getattr(importlib.import_module(module), name).from_env(env)
 
 
 _PD = "nocgym.controllers.pd:JointPD"

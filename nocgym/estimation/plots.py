@@ -101,9 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         profile=args.profile,
         duration=args.duration,
     )
-    ekf = FiducialEKFPolicy(env)
+    ekf = FiducialEKFPolicy.from_env(env)
     rec = run_localization(env, ekf, args.seed)
-    base = run_localization(env, VisionOnlyPolicy(env), args.seed)
+    base = run_localization(env, VisionOnlyPolicy.from_env(env), args.seed)
     s = summary(rec, ekf.ekf)
     title = (
         f"{args.layout} layout, {args.profile}: EKF position RMS {s['position_rms'] * 100:.1f} cm, "

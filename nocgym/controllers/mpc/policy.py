@@ -35,6 +35,8 @@ from nocgym.controllers.mpc.adapter import Plan
 from nocgym.controllers.mpc.config import load_cost, solver_settings
 from nocgym.controllers.mpc.tasks import make_task
 from nocgym.controllers.ocp import OptimalControlProblem, Solution
+from nocgym.sim.actions import ActionScaling
+from nocgym.sim.layout import ObsLayout
 
 
 @dataclass
@@ -65,7 +67,9 @@ TIME_EPSILON = 1e-9
 class MPCPolicy:
     """NMPC policy for an env: ``MPCPolicy(env, cost=None, method=None, record=False)``.
 
-    ``env`` is the env (or its id) whose observations the policy will get.
+    ``env`` is the env (or its id) whose observations the policy will get;
+    ``MPCPolicy.from_spec(obs_layout, spec, action_scaling, **options)`` builds it from
+    what a control engineer has instead (the layout, the spec sheet ``nominal_model()``).
 
     ``cost`` is a path to a TOML cost file, the name of a published one or a dict of
     overrides; by default the task's published file (``nocgym/controllers/costs``).
@@ -120,6 +124,45 @@ class MPCPolicy:
         asynchronous: bool = False,
         compute_scale: float = 1.0,
     ) -> None:
+        if isinstance(env, str):  # an env id: its spec sheet and layout are the same
+            env = gym.make(env)
+        base = env.unwrapped
+        self._build(
+            base.obs_layout, base.nominal_model(), base.action_scaling,
+            cost, method, record, asynchronous, compute_scale,
+        )  # fmt: skip
+
+    @classmethod
+    def from_env(cls, env: gym.Env | str, **options: Any) -> MPCPolicy:
+        """``MPCPolicy(env, **options)``, spelled as the other controllers."""
+        return cls(env, **options)
+
+    @classmethod
+    def from_spec(
+        cls,
+        obs_layout: ObsLayout,
+        spec: Any,
+        action_scaling: ActionScaling | None = None,
+        **options: Any,
+    ) -> MPCPolicy:
+        """The policy for observations of ``obs_layout`` on the robot of spec sheet
+        ``spec``, acting in the units of ``action_scaling`` (physical without it);
+        ``options`` as for ``MPCPolicy(env, ...)``."""
+        policy = cls.__new__(cls)
+        policy._build(obs_layout, spec, action_scaling, **options)
+        return policy
+
+    def _build(
+        self,
+        obs_layout: ObsLayout,
+        spec: Any,
+        action_scaling: ActionScaling | None,
+        cost: str | Path | dict[str, Any] | None = None,
+        method: str | None = None,
+        record: bool = False,
+        asynchronous: bool = False,
+        compute_scale: float = 1.0,
+    ) -> None:
         if not isinstance(asynchronous, bool):
             raise ValueError(f"asynchronous must be True or False, got {asynchronous!r}")
         number = isinstance(compute_scale, int | float) and not isinstance(compute_scale, bool)
@@ -129,14 +172,11 @@ class MPCPolicy:
             )
         self.asynchronous, self.compute_scale = asynchronous, float(compute_scale)
         self.latency: str | float = "none"
-        if isinstance(env, str):  # an env id: its spec sheet and layout are the same
-            env = gym.make(env)
-        base = env.unwrapped
-        self._scaling = base.action_scaling  # the plan is physical; the env's units may not be
-        self.task = make_task(base.obs_layout, base.nominal_model())
+        self._scaling = action_scaling  # the plan is physical; the env's units may not be
+        self.task = make_task(obs_layout, spec)
         self.config = cfg = load_cost(self.task.cost_name, cost)
         self.task.configure(cfg)
-        self.control_dt = base.dt
+        self.control_dt = spec.control_dt
         self.settings = st = solver_settings(cfg, self.control_dt, method)
         self.method = st.method
         self.node_dt = st.node_dt
@@ -145,7 +185,7 @@ class MPCPolicy:
         self.shift_nodes = st.shift_nodes
         self.warm_start = st.warm_start
         self.predict_lag = st.predict_lag
-        self.obs_shape = tuple(base.observation_space.shape)
+        self.obs_shape = (obs_layout.size,)
         self.ocp = OptimalControlProblem(
             self.task.model, self.horizon, self.node_dt, st.integrator, st.substeps, self.method
         )
@@ -170,6 +210,9 @@ class MPCPolicy:
             self.ocp.set_soft_gain(b["gain"], b["growth"], b["max_gain"])
         self.record = record
         self.reset()
+
+    def _to_env(self, command: np.ndarray) -> np.ndarray:
+        return command if self._scaling is None else self._scaling.to_env(command)
 
     # -- episode ----------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:
@@ -253,7 +296,7 @@ class MPCPolicy:
                 self._prepare_ahead(obs, t, now)
             else:
                 self._prepare(obs, t, self.shift_nodes)
-        return self._scaling.to_env(action)
+        return self._to_env(action)
 
     def _prepare(self, obs: np.ndarray, t: float, nodes: int) -> float:
         """GNMS preparation phase of the real-time iteration ``nodes`` ahead of ``t``, off
@@ -344,7 +387,7 @@ class MPCPolicy:
             u = self._control(x, t)
         if self._seen:
             self.task.command(u)
-        return self._scaling.to_env(self.task.action(u, self._planned_state(t)))
+        return self._to_env(self.task.action(u, self._planned_state(t)))
 
     def _update(self, obs: np.ndarray, x: np.ndarray, t: float) -> None:
         start = time.perf_counter()
