@@ -15,15 +15,15 @@ from nocgym.envs.fiducial import (
     DetectionWriter,
     add_tags,
     detection_blocks,
+    rig_nominal_model,
     xml_with_textures,
 )
 from nocgym.envs.fiducial_tags import CameraModel, ModelDetector, Tag, TagLayout
-from nocgym.envs.hexrotor import GRAVITY, HOVER_SPEED, K_N, PHYSICS_HZ, HexrotorEnv, build_root
+from nocgym.envs.hexrotor import HOVER_SPEED, K_N, PHYSICS_HZ, HexrotorEnv, build_root
 from nocgym.geometry import matrix_to_quat
 from nocgym.sim import HardwareProfile
 from nocgym.sim.task import Task
-from nocgym.specs import IMU_HEAD_BLOCKS, FiducialNominalModel, HexrotorFiducialNominalModel
-from nocgym.tags import TAG_FAMILY
+from nocgym.specs import IMU_HEAD_BLOCKS, HexrotorFiducialNominalModel
 
 CONTROL_HZ = 200  # the IMU rate: one IMU sample per policy step
 # Camera under the hull looking down, the top of the image towards the nose.
@@ -165,31 +165,12 @@ class HexrotorFiducialEnv(HexrotorEnv):
 
     def nominal_model(self) -> HexrotorFiducialNominalModel:
         base = super().nominal_model()
-        accel, gyro = self.profile.sensor("accel"), self.profile.sensor("gyro")
         cam = self.camera_model
-        k = cam.matrix
-        k.setflags(write=False)
-        rot = CAMERA_ROTATION.copy()
-        rot.setflags(write=False)
-        rig = FiducialNominalModel(
-            camera_matrix=k,
-            width=cam.width,
-            height=cam.height,
-            camera_rate=cam.rate,
-            pixel_noise=cam.pixel_noise,
-            camera_position=CAMERA_POSITION,
-            camera_rotation=rot,
-            tag_size=self.layout.tags[0].size,
-            tag_family=TAG_FAMILY,
-            reference_tag=self.layout.reference,
-            imu_rate=gyro.rate or float(PHYSICS_HZ),
-            accel_noise_density=accel.noise_density,
-            accel_bias_density=accel.bias_density,
-            accel_bias_init=accel.bias_init_std,
-            gyro_noise_density=gyro.noise_density,
-            gyro_bias_density=gyro.bias_density,
-            gyro_bias_init=gyro.bias_init_std,
-            gravity=GRAVITY,
+        rig = rig_nominal_model(
+            self.profile,
+            cam,
+            (CAMERA_POSITION, CAMERA_ROTATION),
+            self.layout,
             control_dt=self.dt,
             max_tags=MAX_TAGS,
             tag_map={t.id: (np.array(t.position), t.rotation) for t in self.layout.tags},
