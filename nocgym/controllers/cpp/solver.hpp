@@ -359,29 +359,13 @@ class Solver {
         info.cost_history.push_back(J);
         break;
       }
-      t0 = now();
-      double alpha = 1.0;
-      bool accepted = false;
-      for (int ls = 0; ls < max_line_search; ++ls, alpha /= alpha_decay) {
-        info.line_search_steps++;
-        const double Jt = closed_loop(x0, xs, us, K_new, &l_new, alpha, xs_try, us_try);
-        if (std::isfinite(Jt) && Jt < J) {
-          std::swap(xs, xs_try);
-          std::swap(us, us_try);
-          J = Jt;
-          accepted = true;
-          break;
-        }
-      }
-      info.time.line_search += since(t0);
+      const bool accepted = line_search(J, [&](double alpha) {
+        return closed_loop(x0, xs, us, K_new, &l_new, alpha, xs_try, us_try);
+      });
       K.swap(K_new);
-      info.alpha = accepted ? alpha : 0.0;
       info.cost_history.push_back(J);
       if (!accepted) break;  // no descent along the LQ step: a local minimum or a bad model
-      if (soft_gain < soft_max && has_soft()) {  // Paper III: gamma_i = gamma_0^i
-        soft_gain = std::min(soft_max, soft_gain * soft_growth);
-        J = trajectory_cost(xs, us);
-      }
+      if (grow_soft_gain()) J = trajectory_cost(xs, us);
     }
     return finish(J, "ilqr");
   }
@@ -451,33 +435,19 @@ class Solver {
         info.cost_history.push_back(info.initial_cost);
       }
       info.feedforward_increment = max_abs(l_new);
-      auto t0 = now();
-      double alpha = 1.0;
-      bool accepted = false;
-      for (int ls = 0; ls < max_line_search; ++ls, alpha /= alpha_decay) {
-        info.line_search_steps++;
+      const bool accepted = line_search(merit, [&](double alpha) {
         apply_step(x0, alpha, xs_try, us_try);
-        const double m = merit_of(xs_try, us_try);
-        if (std::isfinite(m) && m < merit) {
-          std::swap(xs, xs_try);
-          std::swap(us, us_try);
-          merit = m;
-          accepted = true;
-          break;
-        }
-      }
-      info.time.line_search += since(t0);
+        return merit_of(xs_try, us_try);
+      });
       K = K_new;
       l = l_new;
-      info.alpha = accepted ? alpha : 0.0;
       info.cost_history.push_back(trajectory_cost(xs, us));
       if (info.feedforward_increment < tolerance && defect_now() < 1e-6) {
         info.converged = true;
         break;
       }
       if (!accepted) break;
-      if (soft_gain < soft_max && has_soft())
-        soft_gain = std::min(soft_max, soft_gain * soft_growth);
+      grow_soft_gain();  // the next prepare() costs the iterate with it
     }
     prepared = false;
     info.defect = defect_now();
@@ -569,6 +539,34 @@ class Solver {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   }
   bool has_soft() const { return x_w.any() || u_w.any(); }
+  // Paper III: gamma_i = gamma_0^i, up to soft_max; false if the gain stays.
+  bool grow_soft_gain() {
+    if (!(soft_gain < soft_max && has_soft())) return false;
+    soft_gain = std::min(soft_max, soft_gain * soft_growth);
+    return true;
+  }
+  // Backtracking from alpha = 1: trial(alpha) fills (xs_try, us_try) and returns its value
+  // (cost or merit); the first finite one below `value` replaces (xs, us) and `value`.
+  template <class Trial>
+  bool line_search(double& value, Trial&& trial) {
+    const auto t0 = now();
+    double alpha = 1.0;
+    bool accepted = false;
+    for (int ls = 0; ls < max_line_search; ++ls, alpha /= alpha_decay) {
+      info.line_search_steps++;
+      const double v = trial(alpha);
+      if (std::isfinite(v) && v < value) {
+        std::swap(xs, xs_try);
+        std::swap(us, us_try);
+        value = v;
+        accepted = true;
+        break;
+      }
+    }
+    info.time.line_search += since(t0);
+    info.alpha = accepted ? alpha : 0.0;
+    return accepted;
+  }
   void check_state(const X& x0) const {
     if (!x0.allFinite()) throw std::invalid_argument("initial state has NaN or inf entries");
   }
