@@ -278,6 +278,49 @@ def test_real_time_iterations_converge_to_the_gnms_optimum():
     assert sol.info["cost"] == pytest.approx(ref.info["cost"], rel=1e-9)
 
 
+def threaded_hexrotor(case):
+    """The hexrotor, alone or in a wrapper (whose data hold the inner model's), with the
+    integrator its state allows."""
+    model, u0 = hexrotor()
+    if case == "bias":
+        model = _nmpc.BiasedModelHexrotor(model)
+        model.bias = np.r_[np.zeros(6), 0.1, -0.2, 0.3, 0.0, 0.0, 0.0]
+        return model, u0, "symplectic_euler", 2
+    if case == "lag":
+        model = _nmpc.ActuatorLagModelHexrotor(model, np.full(6, 0.03), np.full(6, 0.05))
+        return model, u0, "rk4", 1
+    return model, u0, "rk4", 2
+
+
+@pytest.mark.parametrize("case", ["plain", "bias", "lag"])
+@pytest.mark.parametrize("method", METHODS)
+def test_threads_give_the_same_solution_as_one(method, case):
+    """Each thread linearizes its block of nodes with its own model data: any number of
+    threads (3 splits 40 nodes unevenly) gives one thread's solution bit for bit."""
+    model, u0, integrator, substeps = threaded_hexrotor(case)
+    x0 = np.zeros(model.nx)
+    if model.nx > 12:
+        x0[12:] = 0.9 * u0  # the lag model's actuators, off the rise/fall switch at u = a
+    goal = x0.copy()
+    goal[:3] = [0.6, 0.0, 0.8]
+    runs = []
+    for threads in (1, 2, 3):
+        ocp = OptimalControlProblem(model, 40, 0.05, integrator, substeps, method=method)
+        ocp.set_cost(np.ones(model.nx), np.ones(6), np.full(model.nx, 100.0), goal, u0)
+        ocp.set_input_bounds(0.0, 1.1 * u0, 1.0)  # active on the climb: the gain grows
+        ocp.set_threads(threads)
+        ocp.initialize_lqr(x0, u0)
+        ocp.set_options(max_iterations=6, tolerance=1e-9)
+        sol = ocp.solve(x0)
+        assert sol.ok and sol.info["soft_gain"] > 1.0, sol.info
+        runs.append(sol)
+    for sol in runs[1:]:
+        np.testing.assert_array_equal(sol.states, runs[0].states)
+        np.testing.assert_array_equal(sol.inputs, runs[0].inputs)
+        np.testing.assert_array_equal(sol.gains, runs[0].gains)
+        assert sol.info["cost"] == runs[0].info["cost"]
+
+
 def joint_to_one_metre(method, bounds):
     """The joint moved 1 m in 1 s: the unconstrained optimum peaks at ~1.47 m/s."""
     ocp = OptimalControlProblem(_nmpc.JointModel(1.0, 0.0), 20, 0.05, "rk4", method=method)

@@ -19,10 +19,11 @@ struct BallbotModel : Model<ballbot::NX, ballbot::NU> {
   int nu() const override { return ballbot::NU; }
   int nq() const override { return ballbot::NX / 2; }
   std::string name() const override { return "ballbot"; }
-  void flow(const X& x, const U& u, X& xd) const override {
+  void flow(ModelData&, const X& x, const U& u, X& xd) const override {
     ballbot::flow(p.data(), x.data(), u.data(), xd.data());
   }
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+  void analytic_jacobian(ModelData&, const X& x, const U& u, MatA& A,
+                         MatB& B) const override {
     ballbot::jacobian(p.data(), x.data(), u.data(), A.data(), B.data());
   }
 };

@@ -234,7 +234,7 @@ struct SolverImpl : SolverIface {
     X xn(s.nx);
     typename S::MatA a(s.nx, s.nx);
     typename S::MatB b(s.nx, s.nu);
-    s.step(x_of(x, "x"), u_of(u, "u"), xn, &a, &b);
+    s.step(*s.model->create_data(), x_of(x, "x"), u_of(u, "u"), xn, &a, &b);  // as predict's
     return {xn, a, b};
   }
   std::pair<MatrixXd, MatrixXd> lqr(const VectorXd& x, const VectorXd& u, const RowMat& Q,
@@ -255,7 +255,6 @@ struct SolverImpl : SolverIface {
   double rollout(const VectorXd& x0) override { return s.rollout(x_of(x0, "x0")); }
   void set_threads(int n) override {
     if (n < 1) throw std::invalid_argument("threads must be >= 1");
-    s.model->reserve_threads(n);
     s.threads = n;
   }
   void set_node_linearization(bool on) override { s.node_linearization = on; }
@@ -356,13 +355,17 @@ PYBIND11_MODULE(_nmpc, m) {
       .def_property_readonly("name", &ModelBase::name)
       .def_readwrite("finite_differences", &ModelBase::finite_differences)
       .def_readwrite("fd_step", &ModelBase::fd_step)
-      .def("flow", &ModelBase::flow_dyn, py::arg("x"), py::arg("u"),
-           "Continuous-time xdot (a discrete model: the next state).")
+      .def(
+          "flow",
+          [](const ModelBase& self, const VectorXd& x, const VectorXd& u) {
+            return self.flow_dyn(*self.create_data(), x, u);
+          },
+          py::arg("x"), py::arg("u"), "Continuous-time xdot (a discrete model: the next state).")
       .def(
           "jacobian",
           [](const ModelBase& self, const VectorXd& x, const VectorXd& u) {
             MatrixXd A, B;
-            self.jacobian_dyn(x, u, A, B);
+            self.jacobian_dyn(*self.create_data(), x, u, A, B);
             return std::make_pair(A, B);
           },
           py::arg("x"), py::arg("u"), "(df/dx, df/du), analytic or by finite differences.")
@@ -450,28 +453,36 @@ PYBIND11_MODULE(_nmpc, m) {
       .def(
           "contact_forces",
           [](const QuadrupedModel& self, const VectorXd& x, bool derivatives) -> py::object {
-            if (!derivatives) return py::cast(self.contact_forces(x, nullptr));
+            const auto data = self.create_data();
+            if (!derivatives) return py::cast(self.contact_forces(*data, x, nullptr));
             MatrixXd dF;
-            MatrixXd F = self.contact_forces(x, &dF);
+            MatrixXd F = self.contact_forces(*data, x, &dF);
             return py::make_tuple(F, dF);
           },
           py::arg("x"), py::arg("derivatives") = false,
           "Foot forces (world, one row per foot); with derivatives also d vec(F)/dx.")
-      .def("foot_positions", &QuadrupedModel::foot_positions, py::arg("x"))
+      .def(
+          "foot_positions",
+          [](const QuadrupedModel& self, const VectorXd& x) {
+            return self.foot_positions(*self.create_data(), x);
+          },
+          py::arg("x"))
       .def("configuration", &QuadrupedModel::configuration, py::arg("x"),
            "Pinocchio's (q, v) of a state (quaternion x, y, z, w).");
 
   m.def(
       "ballbot_flow",
       [](const VectorXd& p, const VectorXd& x, const VectorXd& u) {
-        return BallbotModel(p).flow_dyn(x, u);
+        const BallbotModel model(p);
+        return model.flow_dyn(*model.create_data(), x, u);
       },
       py::arg("p"), py::arg("x"), py::arg("u"));
   m.def(
       "ballbot_jacobian",
       [](const VectorXd& p, const VectorXd& x, const VectorXd& u) {
+        const BallbotModel model(p);
         MatrixXd A, B;
-        BallbotModel(p).jacobian_dyn(x, u, A, B);
+        model.jacobian_dyn(*model.create_data(), x, u, A, B);
         return std::make_pair(A, B);
       },
       py::arg("p"), py::arg("x"), py::arg("u"));

@@ -14,6 +14,12 @@ using Eigen::Dynamic;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
+// What a model writes while it evaluates (pinocchio's Data, scratch): a model holds its
+// parameters only, so that threads evaluating one model at once each bring their own data.
+struct ModelData {
+  virtual ~ModelData() = default;
+};
+
 // Size-erased face of a model, what Python and the size dispatch see.
 struct ModelBase {
   virtual ~ModelBase() = default;
@@ -25,11 +31,11 @@ struct ModelBase {
   // A discrete model's flow is the next state and its Jacobians are the step's.
   virtual bool discrete() const { return false; }
   virtual std::string name() const = 0;
-  virtual VectorXd flow_dyn(const VectorXd& x, const VectorXd& u) const = 0;
-  virtual void jacobian_dyn(const VectorXd& x, const VectorXd& u, MatrixXd& A,
+  // A data for evaluating this model: the caller's, one per thread that evaluates it.
+  virtual std::unique_ptr<ModelData> create_data() const { return std::make_unique<ModelData>(); }
+  virtual VectorXd flow_dyn(ModelData& data, const VectorXd& x, const VectorXd& u) const = 0;
+  virtual void jacobian_dyn(ModelData& data, const VectorXd& x, const VectorXd& u, MatrixXd& A,
                             MatrixXd& B) const = 0;
-  // Called before a solver evaluates the model from n threads at once.
-  virtual void reserve_threads(int n) const { (void)n; }
   // Seconds per Jacobian evaluation at (x, u), timed over `repeats` calls as the solvers
   // make them (fixed sizes, no conversion): for the derivative benchmark.
   virtual double time_jacobian(const VectorXd& x, const VectorXd& u, int repeats) const = 0;
@@ -45,50 +51,53 @@ struct Model : ModelBase {
   using MatA = Eigen::Matrix<double, NX, NX>;
   using MatB = Eigen::Matrix<double, NX, NU>;
 
-  virtual void flow(const X& x, const U& u, X& xdot) const = 0;
-  virtual void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const = 0;
+  virtual void flow(ModelData& data, const X& x, const U& u, X& xdot) const = 0;
+  virtual void analytic_jacobian(ModelData& data, const X& x, const U& u, MatA& A,
+                                 MatB& B) const = 0;
 
-  void jacobian(const X& x, const U& u, MatA& A, MatB& B) const {
+  void jacobian(ModelData& data, const X& x, const U& u, MatA& A, MatB& B) const {
     if (finite_differences) {
-      fd_jacobian(x, u, A, B);
+      fd_jacobian(data, x, u, A, B);
     } else {
-      analytic_jacobian(x, u, A, B);
+      analytic_jacobian(data, x, u, A, B);
     }
   }
 
   // The flow and its Jacobians at one point: models whose Jacobian pass yields the flow
   // (pinocchio's ABA derivatives) override it to evaluate the dynamics once.
-  virtual void flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, MatB& B) const {
-    flow(x, u, xdot);
-    jacobian(x, u, A, B);
+  virtual void flow_jacobian(ModelData& data, const X& x, const U& u, X& xdot, MatA& A,
+                             MatB& B) const {
+    flow(data, x, u, xdot);
+    jacobian(data, x, u, A, B);
   }
 
   // Rows [0, nq) of the flow, the position rates (and of A and B if given): symplectic
   // Euler needs only these at its second point, which spares models the dynamics there.
-  virtual void position_rate(const X& x, const U& u, X& xdot, MatA* A, MatB* B) const {
-    flow(x, u, xdot);
-    if (A) jacobian(x, u, *A, *B);
+  virtual void position_rate(ModelData& data, const X& x, const U& u, X& xdot, MatA* A,
+                             MatB* B) const {
+    flow(data, x, u, xdot);
+    if (A) jacobian(data, x, u, *A, *B);
   }
 
-  void fd_jacobian(const X& x, const U& u, MatA& A, MatB& B) const {
+  void fd_jacobian(ModelData& data, const X& x, const U& u, MatA& A, MatB& B) const {
     const int n = nx(), m = nu();
     X xp = x, fp(n), fm(n);
     U up = u;
     for (int i = 0; i < n; ++i) {
       const double h = fd_step * std::max(1.0, std::abs(x[i]));
       xp[i] = x[i] + h;
-      flow(xp, u, fp);
+      flow(data, xp, u, fp);
       xp[i] = x[i] - h;
-      flow(xp, u, fm);
+      flow(data, xp, u, fm);
       xp[i] = x[i];
       A.col(i) = (fp - fm) / (2 * h);
     }
     for (int i = 0; i < m; ++i) {
       const double h = fd_step * std::max(1.0, std::abs(u[i]));
       up[i] = u[i] + h;
-      flow(x, up, fp);
+      flow(data, x, up, fp);
       up[i] = u[i] - h;
-      flow(x, up, fm);
+      flow(data, x, up, fm);
       up[i] = u[i];
       B.col(i) = (fp - fm) / (2 * h);
     }
@@ -101,28 +110,29 @@ struct Model : ModelBase {
     const U uf(u);
     MatA A(nx(), nx());
     MatB B(nx(), nu());
+    const auto data = create_data();
     double sink = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < repeats; ++i) {
-      jacobian(xf, uf, A, B);
+      jacobian(*data, xf, uf, A, B);
       sink += A(0, 0);  // keeps the calls
     }
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return sink == sink ? t / repeats : t / repeats;
   }
 
-  VectorXd flow_dyn(const VectorXd& x, const VectorXd& u) const override {
+  VectorXd flow_dyn(ModelData& data, const VectorXd& x, const VectorXd& u) const override {
     check(x, u);
     X xd(nx());
-    flow(X(x), U(u), xd);
+    flow(data, X(x), U(u), xd);
     return xd;
   }
-  void jacobian_dyn(const VectorXd& x, const VectorXd& u, MatrixXd& A,
+  void jacobian_dyn(ModelData& data, const VectorXd& x, const VectorXd& u, MatrixXd& A,
                     MatrixXd& B) const override {
     check(x, u);
     MatA a(nx(), nx());
     MatB b(nx(), nu());
-    jacobian(X(x), U(u), a, b);
+    jacobian(data, X(x), U(u), a, b);
     A = a;
     B = b;
   }
@@ -153,12 +163,22 @@ struct LinearModel : Model<Dynamic, Dynamic> {
   int nq() const override { return nq_; }
   bool discrete() const override { return discrete_; }
   std::string name() const override { return "linear"; }
-  void flow(const X& x, const U& u, X& xdot) const override { xdot = A_ * x + B_ * u + c_; }
-  void analytic_jacobian(const X&, const U&, MatA& A, MatB& B) const override {
+  void flow(ModelData&, const X& x, const U& u, X& xdot) const override {
+    xdot = A_ * x + B_ * u + c_;
+  }
+  void analytic_jacobian(ModelData&, const X&, const U&, MatA& A, MatB& B) const override {
     A = A_;
     B = B_;
   }
 };
+
+// The data of a model that wraps another: the inner model's own.
+struct WrapperData : ModelData {
+  std::unique_ptr<ModelData> inner;
+  explicit WrapperData(const ModelBase& m) : inner(m.create_data()) {}
+};
+// The inner model's part of a wrapper's data (created by the wrapper's create_data).
+inline ModelData& inner_data(ModelData& data) { return *static_cast<WrapperData&>(data).inner; }
 
 // Adapts any model to the size-dynamic solver (for the finite-difference comparison and
 // for sizes without a compiled fixed-size solver).
@@ -170,11 +190,16 @@ struct DynamicAdapter : Model<Dynamic, Dynamic> {
   int nq() const override { return inner->nq(); }
   bool discrete() const override { return inner->discrete(); }
   std::string name() const override { return inner->name(); }
-  void reserve_threads(int n) const override { inner->reserve_threads(n); }
-  void flow(const X& x, const U& u, X& xdot) const override { xdot = inner->flow_dyn(x, u); }
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+  std::unique_ptr<ModelData> create_data() const override {
+    return std::make_unique<WrapperData>(*inner);
+  }
+  void flow(ModelData& data, const X& x, const U& u, X& xdot) const override {
+    xdot = inner->flow_dyn(inner_data(data), x, u);
+  }
+  void analytic_jacobian(ModelData& data, const X& x, const U& u, MatA& A,
+                         MatB& B) const override {
     MatrixXd a, b;
-    inner->jacobian_dyn(x, u, a, b);
+    inner->jacobian_dyn(inner_data(data), x, u, a, b);
     A = a;
     B = b;
   }

@@ -34,22 +34,26 @@ struct HexrotorModel : Model<12, 6> {
           cy(std::cos(x[5])), sy(std::sin(x[5])), tp(sp / cp), sec(1.0 / cp) {}
   };
 
-  void flow(const X& x, const U& u, X& xd) const override { flow_of(Trig(x), x, u, xd); }
+  void flow(ModelData&, const X& x, const U& u, X& xd) const override {
+    flow_of(Trig(x), x, u, xd);
+  }
 
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+  void analytic_jacobian(ModelData&, const X& x, const U& u, MatA& A, MatB& B) const override {
     jacobian_of(Trig(x), x, u, A, B);
   }
 
-  void flow_jacobian(const X& x, const U& u, X& xd, MatA& A, MatB& B) const override {
-    if (finite_differences) return Model::flow_jacobian(x, u, xd, A, B);
+  void flow_jacobian(ModelData& data, const X& x, const U& u, X& xd, MatA& A,
+                     MatB& B) const override {
+    if (finite_differences) return Model::flow_jacobian(data, x, u, xd, A, B);
     const Trig t(x);
     flow_of(t, x, u, xd);
     jacobian_of(t, x, u, A, B);
   }
 
   // Rows 0-5 only (p' = v, the Euler rates W w): what symplectic Euler's second point needs.
-  void position_rate(const X& x, const U& u, X& xd, MatA* A, MatB* B) const override {
-    if (finite_differences) return Model::position_rate(x, u, xd, A, B);
+  void position_rate(ModelData& data, const X& x, const U& u, X& xd, MatA* A,
+                     MatB* B) const override {
+    if (finite_differences) return Model::position_rate(data, x, u, xd, A, B);
     const Trig t(x);
     const Eigen::Vector3d w = x.segment<3>(9);
     xd.segment<3>(0) = x.segment<3>(6);
@@ -130,10 +134,10 @@ struct JointModel : Model<2, 1> {
   int nu() const override { return 1; }
   int nq() const override { return 1; }
   std::string name() const override { return "joint"; }
-  void flow(const X& x, const U& u, X& xd) const override {
+  void flow(ModelData&, const X& x, const U& u, X& xd) const override {
     xd << x[1], (u[0] - damping * x[1]) / mass;
   }
-  void analytic_jacobian(const X&, const U&, MatA& A, MatB& B) const override {
+  void analytic_jacobian(ModelData&, const X&, const U&, MatA& A, MatB& B) const override {
     A << 0, 1, 0, -damping / mass;
     B << 0, 1 / mass;
   }
@@ -157,20 +161,25 @@ struct BiasedModel : Model<NX, NU> {
   int nu() const override { return inner->nu(); }
   int nq() const override { return inner->nq(); }
   std::string name() const override { return inner->name(); }
-  void reserve_threads(int n) const override { inner->reserve_threads(n); }
-  void flow(const X& x, const U& u, X& xd) const override {
-    inner->flow(x, u, xd);
+  std::unique_ptr<ModelData> create_data() const override {
+    return std::make_unique<WrapperData>(*inner);
+  }
+  void flow(ModelData& data, const X& x, const U& u, X& xd) const override {
+    inner->flow(inner_data(data), x, u, xd);
     xd += bias;
   }
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
-    inner->jacobian(x, u, A, B);
+  void analytic_jacobian(ModelData& data, const X& x, const U& u, MatA& A,
+                         MatB& B) const override {
+    inner->jacobian(inner_data(data), x, u, A, B);
   }
-  void flow_jacobian(const X& x, const U& u, X& xd, MatA& A, MatB& B) const override {
-    inner->flow_jacobian(x, u, xd, A, B);
+  void flow_jacobian(ModelData& data, const X& x, const U& u, X& xd, MatA& A,
+                     MatB& B) const override {
+    inner->flow_jacobian(inner_data(data), x, u, xd, A, B);
     xd += bias;
   }
-  void position_rate(const X& x, const U& u, X& xd, MatA* A, MatB* B) const override {
-    inner->position_rate(x, u, xd, A, B);
+  void position_rate(ModelData& data, const X& x, const U& u, X& xd, MatA* A,
+                     MatB* B) const override {
+    inner->position_rate(inner_data(data), x, u, xd, A, B);
     xd.head(nq()) += bias.head(nq());  // the only rows a position rate defines
   }
 };
@@ -205,25 +214,28 @@ struct ActuatorLagModel : Model<NX + NU, NU> {
   int nu() const override { return NU; }
   int nq() const override { return 0; }
   std::string name() const override { return inner->name() + "+lag"; }
-  void reserve_threads(int n) const override { inner->reserve_threads(n); }
+  std::unique_ptr<ModelData> create_data() const override {
+    return std::make_unique<WrapperData>(*inner);
+  }
   Eigen::Matrix<double, NU, 1> rates(const X& x, const U& u) const {
     Eigen::Matrix<double, NU, 1> r;
     for (int i = 0; i < NU; ++i) r[i] = u[i] > x[NX + i] ? rise[i] : fall[i];
     return r;
   }
-  void flow(const X& x, const U& u, X& xd) const override {
+  void flow(ModelData& data, const X& x, const U& u, X& xd) const override {
     typename Model<NX, NU>::X xi = x.template head<NX>(), fi;
     const U a = x.template tail<NU>();
-    inner->flow(xi, a, fi);
+    inner->flow(inner_data(data), xi, a, fi);
     xd.template head<NX>() = fi;
     xd.template tail<NU>() = rates(x, u).cwiseProduct(u - a);
   }
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override {
+  void analytic_jacobian(ModelData& data, const X& x, const U& u, MatA& A,
+                         MatB& B) const override {
     typename Model<NX, NU>::X xi = x.template head<NX>();
     const U a = x.template tail<NU>();
     typename Model<NX, NU>::MatA Ai;
     typename Model<NX, NU>::MatB Bi;
-    inner->jacobian(xi, a, Ai, Bi);
+    inner->jacobian(inner_data(data), xi, a, Ai, Bi);
     A.setZero();
     B.setZero();
     A.template topLeftCorner<NX, NX>() = Ai;

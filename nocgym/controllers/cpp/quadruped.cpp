@@ -13,10 +13,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 namespace nocgym {
 
 namespace pin = pinocchio;
@@ -102,16 +98,18 @@ void foot_derivatives(const pin::Model& m, pin::Data& d, int j, const Vector3d& 
 
 struct QuadrupedModel::Impl {
   pin::Model model;
-  mutable std::vector<pin::Data> data;
-  pin::Data& local() const {
-#ifdef _OPENMP
-    const int t = omp_get_thread_num();
-#else
-    const int t = 0;
-#endif
-    return data[std::min<size_t>(t, data.size() - 1)];
-  }
 };
+
+namespace {
+
+struct QuadrupedData : ModelData {
+  pin::Data pin;
+  explicit QuadrupedData(const pin::Model& m) : pin(m) {}
+};
+
+pin::Data& pin_data(ModelData& data) { return static_cast<QuadrupedData&>(data).pin; }
+
+}  // namespace
 
 QuadrupedModel::QuadrupedModel(const std::vector<JointSpec>& joints,
                                const std::vector<std::pair<int, Vector3d>>& feet,
@@ -159,13 +157,12 @@ QuadrupedModel::QuadrupedModel(const std::vector<JointSpec>& joints,
   if (!(foot_radius >= 0)) throw std::invalid_argument("QuadrupedModel: foot radius < 0");
   set_contact(contact);
   offsets_ = VectorXd::Zero(feet_.size());
-  impl_->data.emplace_back(m);
 }
 
 QuadrupedModel::~QuadrupedModel() = default;
 
-void QuadrupedModel::reserve_threads(int n) const {
-  while ((int)impl_->data.size() < n) impl_->data.emplace_back(impl_->model);
+std::unique_ptr<ModelData> QuadrupedModel::create_data() const {
+  return std::make_unique<QuadrupedData>(impl_->model);
 }
 
 void QuadrupedModel::set_ground(const Vector3d& normal, const VectorXd& offsets) {
@@ -237,10 +234,10 @@ static Vector3d contact_force(const ContactSpec& c, const Vector3d& n, double h,
   return spring * n - c.damping * s * pdot;
 }
 
-void QuadrupedModel::flow(const X& x, const U& u, X& xdot) const {
+void QuadrupedModel::flow(ModelData& data, const X& x, const U& u, X& xdot) const {
   check(x, u);
   const pin::Model& m = impl_->model;
-  pin::Data& d = impl_->local();
+  pin::Data& d = pin_data(data);
   const auto [q, v] = configuration(x);
   pin::forwardKinematics(m, d, q, v);
   std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> fext(m.njoints, pin::Force::Zero());
@@ -266,7 +263,8 @@ void QuadrupedModel::flow(const X& x, const U& u, X& xdot) const {
   xdot.tail(nv_) = d.ddq;
 }
 
-void QuadrupedModel::position_rate(const X& x, const U& u, X& xdot, MatA* A, MatB* B) const {
+void QuadrupedModel::position_rate(ModelData&, const X& x, const U& u, X& xdot, MatA* A,
+                                   MatB* B) const {
   check(x, u);
   const int n = nv_;
   const EulerZYX e(x.segment<3>(3));
@@ -285,20 +283,22 @@ void QuadrupedModel::position_rate(const X& x, const U& u, X& xdot, MatA* A, Mat
   A->block(6, n + 6, n - 6, n - 6).setIdentity();
 }
 
-void QuadrupedModel::analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const {
+void QuadrupedModel::analytic_jacobian(ModelData& data, const X& x, const U& u, MatA& A,
+                                       MatB& B) const {
   X f;
-  flow_jacobian(x, u, f, A, B);
+  flow_jacobian(data, x, u, f, A, B);
 }
 
-void QuadrupedModel::flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, MatB& B) const {
+void QuadrupedModel::flow_jacobian(ModelData& data, const X& x, const U& u, X& xdot, MatA& A,
+                                   MatB& B) const {
   if (finite_differences) {
-    flow(x, u, xdot);
-    fd_jacobian(x, u, A, B);
+    flow(data, x, u, xdot);
+    fd_jacobian(data, x, u, A, B);
     return;
   }
   check(x, u);
   const pin::Model& m = impl_->model;
-  pin::Data& d = impl_->local();
+  pin::Data& d = pin_data(data);
   const int n = nv_, nf = (int)feet_.size();
   const auto [q, v] = configuration(x);
   // Contact forces from the feet's positions and velocities.
@@ -373,9 +373,9 @@ void QuadrupedModel::flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, Mat
   xdot.tail(n) = d.ddq;
 }
 
-MatrixXd QuadrupedModel::foot_positions(const VectorXd& x) const {
+MatrixXd QuadrupedModel::foot_positions(ModelData& data, const VectorXd& x) const {
   const pin::Model& m = impl_->model;
-  pin::Data& d = impl_->local();
+  pin::Data& d = pin_data(data);
   const auto [q, v] = configuration(x);
   pin::forwardKinematics(m, d, q);
   MatrixXd P(feet_.size(), 3);
@@ -384,9 +384,10 @@ MatrixXd QuadrupedModel::foot_positions(const VectorXd& x) const {
   return P;
 }
 
-MatrixXd QuadrupedModel::contact_forces(const VectorXd& x, MatrixXd* dF_dx) const {
+MatrixXd QuadrupedModel::contact_forces(ModelData& data, const VectorXd& x,
+                                        MatrixXd* dF_dx) const {
   const pin::Model& m = impl_->model;
-  pin::Data& d = impl_->local();
+  pin::Data& d = pin_data(data);
   const int n = nv_;
   const auto [q, v] = configuration(x);
   pin::computeForwardKinematicsDerivatives(m, d, q, v, VectorXd::Zero(n));

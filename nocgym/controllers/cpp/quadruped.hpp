@@ -43,11 +43,15 @@ class QuadrupedModel : public Model<Dynamic, Dynamic> {
   int nu() const override { return nv_ - 6; }
   int nq() const override { return nv_; }
   std::string name() const override { return "quadruped"; }
-  void flow(const X& x, const U& u, X& xdot) const override;
-  void analytic_jacobian(const X& x, const U& u, MatA& A, MatB& B) const override;
-  void flow_jacobian(const X& x, const U& u, X& xdot, MatA& A, MatB& B) const override;
-  void position_rate(const X& x, const U& u, X& xdot, MatA* A, MatB* B) const override;
-  void reserve_threads(int n) const override;
+  // Pinocchio's Data of the model.
+  std::unique_ptr<ModelData> create_data() const override;
+  void flow(ModelData& data, const X& x, const U& u, X& xdot) const override;
+  void analytic_jacobian(ModelData& data, const X& x, const U& u, MatA& A,
+                         MatB& B) const override;
+  void flow_jacobian(ModelData& data, const X& x, const U& u, X& xdot, MatA& A,
+                     MatB& B) const override;
+  void position_rate(ModelData& data, const X& x, const U& u, X& xdot, MatA* A,
+                     MatB* B) const override;
 
   // The ground under each foot: n . p = offsets[i] (one offset: the same plane for all).
   void set_ground(const Eigen::Vector3d& normal, const VectorXd& offsets);
@@ -58,9 +62,9 @@ class QuadrupedModel : public Model<Dynamic, Dynamic> {
   int feet() const { return (int)feet_.size(); }
   double mass() const;
   // Contact forces (world, one row per foot) and their Jacobian d(vec F)/dx (3 rows per foot).
-  MatrixXd contact_forces(const VectorXd& x, MatrixXd* dF_dx) const;
+  MatrixXd contact_forces(ModelData& data, const VectorXd& x, MatrixXd* dF_dx) const;
   // Foot centres (world, one row per foot).
-  MatrixXd foot_positions(const VectorXd& x) const;
+  MatrixXd foot_positions(ModelData& data, const VectorXd& x) const;
   // Pinocchio's (q, v): q with the quaternion (x, y, z, w) of the Z-Y-X angles.
   std::pair<VectorXd, VectorXd> configuration(const VectorXd& x) const;
 

@@ -191,19 +191,20 @@ class Solver {
     quu.assign(N, MatUU::Zero(nu, nu));
     K_new = K;
     l_new = l;
+    data.push_back(model->create_data());
   }
 
   // -- dynamics --------------------------------------------------------------------------
   // One node step (substeps integrator steps) and, if asked, its exact sensitivities.
-  void step(const X& x0, const U& u, X& xn, MatA* Ad, MatB* Bd) const {
+  void step(ModelData& md, const X& x0, const U& u, X& xn, MatA* Ad, MatB* Bd) const {
     if (integrator == Integrator::Discrete) {
-      model->flow(x0, u, xn);
-      if (Ad) model->jacobian(x0, u, *Ad, *Bd);
+      model->flow(md, x0, u, xn);
+      if (Ad) model->jacobian(md, x0, u, *Ad, *Bd);
       return;
     }
     const double h = dt / substeps;
     if (substeps == 1) {  // the common case: no chaining, no products with identities
-      single(x0, u, h, xn, Ad, Bd);
+      single(md, x0, u, h, xn, Ad, Bd);
       return;
     }
     X x = x0;
@@ -214,7 +215,7 @@ class Solver {
       // the node's start), then raised to the node: a^S and (I + a + ... + a^(S-1)) b.
       const int mid = substeps / 2;
       for (int s = 0; s < substeps; ++s) {
-        single(x, u, h, xn, s == mid ? &a : nullptr, s == mid ? &b : nullptr);
+        single(md, x, u, h, xn, s == mid ? &a : nullptr, s == mid ? &b : nullptr);
         x = xn;
       }
       // By doubling over the bits of S (P_k = a^k, G_k = sum_{i<k} a^i b): G_2k = G_k +
@@ -240,15 +241,15 @@ class Solver {
     }
     for (int s = 0; s < substeps; ++s) {
       if (Ad && s == 0) {
-        single(x, u, h, xn, Ad, Bd);
+        single(md, x, u, h, xn, Ad, Bd);
       } else if (Ad) {
-        single(x, u, h, xn, &a, &b);
+        single(md, x, u, h, xn, &a, &b);
         tb.noalias() = a * *Bd;
         *Bd = tb + b;
         t.noalias() = a * *Ad;
         Ad->swap(t);
       } else {
-        single(x, u, h, xn, nullptr, nullptr);
+        single(md, x, u, h, xn, nullptr, nullptr);
       }
       x = xn;
     }
@@ -484,6 +485,8 @@ class Solver {
   // x after running the current policy for `duration` seconds from x0 (policy-lag
   // prediction); the last partial node is integrated with a shorter step.
   X predict(const X& x0, double duration) const {
+    // Data of its own: Python may call this while a solve (GIL released) uses the solver's.
+    const auto md = model->create_data();
     X x = x0, xn(nx);
     double t = 0;
     int k = 0;
@@ -491,12 +494,12 @@ class Solver {
       const double h = std::min(dt, duration - t);
       const U u = policy(k, x);
       if (integrator == Integrator::Discrete) {
-        model->flow(x, u, xn);
+        model->flow(*md, x, u, xn);
       } else {
         const int sub = std::max(1, (int)std::ceil(substeps * h / dt - 1e-9));
         X y = x;
         for (int s = 0; s < sub; ++s) {
-          single(y, u, h / sub, xn, nullptr, nullptr);
+          single(*md, y, u, h / sub, xn, nullptr, nullptr);
           y = xn;
         }
       }
@@ -514,7 +517,8 @@ class Solver {
     X xn(nx);
     MatA a(nx, nx);
     MatB b(nx, nu);
-    step(x, u, xn, &a, &b);
+    const auto md = model->create_data();  // as predict's
+    step(*md, x, u, xn, &a, &b);
     const MatrixXd P = dare(a, b, dt * Qw, dt * Rw);
     const MatrixXd bp = MatrixXd(b).transpose() * P;
     const MatrixXd Kl = -(dt * Rw + bp * MatrixXd(b)).ldlt().solve(bp * MatrixXd(a));
@@ -527,6 +531,8 @@ class Solver {
   std::vector<X> d;  // defects f(xs[k], us[k]) - xs[k+1]
 
  private:
+  // The model's data, one per thread of linearize(); data[0] also for the serial passes.
+  std::vector<std::unique_ptr<ModelData>> data;
   std::vector<X> xs_try, dx, qx;
   std::vector<U> us_try, du, qu;
   std::vector<MatA> qxx;
@@ -602,7 +608,7 @@ class Solver {
     X xn(nx);
     double m = 0;
     for (int k = 0; k < N; ++k) {
-      step(xs[k], us[k], xn, nullptr, nullptr);
+      step(*data[0], xs[k], us[k], xn, nullptr, nullptr);
       m = std::max(m, (xn - xs[k + 1]).cwiseAbs().maxCoeff());
     }
     return m;
@@ -611,21 +617,21 @@ class Solver {
     X xn(nx);
     double defects = 0;
     for (int k = 0; k < N; ++k) {
-      step(xt[k], ut[k], xn, nullptr, nullptr);
+      step(*data[0], xt[k], ut[k], xn, nullptr, nullptr);
       defects += (xn - xt[k + 1]).cwiseAbs().sum();
     }
     return trajectory_cost(xt, ut) + merit_defect_weight * defects;
   }
 
   // One integrator step of length h.
-  void single(const X& x, const U& u, double h, X& xn, MatA* a, MatB* b) const {
+  void single(ModelData& md, const X& x, const U& u, double h, X& xn, MatA* a, MatB* b) const {
     X f(nx);
     switch (integrator) {
       case Integrator::Euler: {
-        model->flow(x, u, f);
+        model->flow(md, x, u, f);
         xn = x + h * f;
         if (a) {
-          model->jacobian(x, u, *a, *b);
+          model->jacobian(md, x, u, *a, *b);
           *a = MatA::Identity(nx, nx) + h * *a;
           *b *= h;
         }
@@ -633,28 +639,28 @@ class Solver {
       }
       case Integrator::RK4: {
         X k1(nx), k2(nx), k3(nx), k4(nx);
-        model->flow(x, u, k1);
+        model->flow(md, x, u, k1);
         const X x2 = x + 0.5 * h * k1;
-        model->flow(x2, u, k2);
+        model->flow(md, x2, u, k2);
         const X x3 = x + 0.5 * h * k2;
-        model->flow(x3, u, k3);
+        model->flow(md, x3, u, k3);
         const X x4 = x + h * k3;
-        model->flow(x4, u, k4);
+        model->flow(md, x4, u, k4);
         xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4);
         if (a) {
           // Chain rule through the stages: dk_i = J_i (I + c_i h dk_{i-1}) etc.
           MatA fx(nx, nx), s2(nx, nx), s3(nx, nx), s4(nx, nx);
           MatB fu(nx, nu), t2(nx, nu), t3(nx, nu), t4(nx, nu);
-          model->jacobian(x, u, fx, fu);
+          model->jacobian(md, x, u, fx, fu);
           const MatA s1 = fx;
           const MatB t1 = fu;
-          model->jacobian(x2, u, fx, fu);
+          model->jacobian(md, x2, u, fx, fu);
           s2.noalias() = fx + 0.5 * h * fx * s1;
           t2.noalias() = fu + 0.5 * h * fx * t1;
-          model->jacobian(x3, u, fx, fu);
+          model->jacobian(md, x3, u, fx, fu);
           s3.noalias() = fx + 0.5 * h * fx * s2;
           t3.noalias() = fu + 0.5 * h * fx * t2;
-          model->jacobian(x4, u, fx, fu);
+          model->jacobian(md, x4, u, fx, fu);
           s4.noalias() = fx + h * fx * s3;
           t4.noalias() = fu + h * fx * t3;
           *a = MatA::Identity(nx, nx) + (h / 6) * (s1 + 2 * s2 + 2 * s3 + s4);
@@ -667,18 +673,18 @@ class Solver {
         const int nq = model->nq(), nv = nx - nq;
         X y = x, g(nx);
         if (!a) {
-          model->flow(x, u, f);
+          model->flow(md, x, u, f);
           y.tail(nv) += h * f.tail(nv);
-          model->position_rate(y, u, g, nullptr, nullptr);
+          model->position_rate(md, y, u, g, nullptr, nullptr);
           xn = y;
           xn.head(nq) += h * g.head(nq);
           return;
         }
         MatA fx(nx, nx), gx(nx, nx);
         MatB fu(nx, nu), gu(nx, nu);
-        model->flow_jacobian(x, u, f, fx, fu);
+        model->flow_jacobian(md, x, u, f, fx, fu);
         y.tail(nv) += h * f.tail(nv);
-        model->position_rate(y, u, g, &gx, &gu);
+        model->position_rate(md, y, u, g, &gx, &gu);
         xn = y;
         xn.head(nq) += h * g.head(nq);
         // Rows of y = (q, v+): dy/dx = I + h [0; f_v,x], dy/du = h [0; f_v,u].
@@ -703,14 +709,14 @@ class Solver {
   // Rollout of u = us[k] + alpha l[k] + K[k] (x - xs[k]) from x0 into (xt, ut).
   double closed_loop(const X& x0, const std::vector<X>& xn, const std::vector<U>& un,
                      const std::vector<MatK>& Kp, const std::vector<U>* lp, double alpha,
-                     std::vector<X>& xt, std::vector<U>& ut) const {
+                     std::vector<X>& xt, std::vector<U>& ut) {
     xt[0] = x0;
     double c = 0;
     for (int k = 0; k < N; ++k) {
       U u = un[k] + Kp[k] * (xt[k] - xn[k]);
       if (lp) u += alpha * (*lp)[k];
       ut[k] = clamp(u);
-      step(xt[k], ut[k], xt[k + 1], nullptr, nullptr);
+      step(*data[0], xt[k], ut[k], xt[k + 1], nullptr, nullptr);
       if (!xt[k + 1].allFinite()) return std::numeric_limits<double>::infinity();
       c += stage_cost(k, xt[k], ut[k]);
     }
@@ -720,13 +726,18 @@ class Solver {
   // Linear model xs[k+1] + dx[k+1] = f(xs[k], us[k]) + A dx + B du (with defects for GNMS)
   // and the quadratic cost model along (xs, us).
   void linearize(bool defects) {
-    // The nodes are independent here (the thesis's parallel sensitivities).
-#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
-    for (int k = 0; k < N; ++k) {
+    while ((int)data.size() < threads) data.push_back(model->create_data());
+    // The nodes are independent here (the thesis's parallel sensitivities): thread t takes
+    // the t-th block of them, with data[t].
+#pragma omp parallel for num_threads(threads) schedule(static, 1) if (threads > 1)
+    for (int t = 0; t < threads; ++t) {
+      ModelData& md = *data[t];
       X xn(nx);
-      step(xs[k], us[k], xn, &A[k], &B[k]);
-      if (defects) d[k] = xn - xs[k + 1];
-      quadratize(k, xs[k], &us[k]);
+      for (int k = t * N / threads; k < (t + 1) * N / threads; ++k) {
+        step(md, xs[k], us[k], xn, &A[k], &B[k]);
+        if (defects) d[k] = xn - xs[k + 1];
+        quadratize(k, xs[k], &us[k]);
+      }
     }
     if (!defects)
       for (auto& e : d) e.setZero();
