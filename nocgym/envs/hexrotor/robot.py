@@ -274,9 +274,8 @@ class HexrotorEnv(RobotEnv):
     physics rate), ``contact`` (``""``, ``"floor"``, ``"wall"`` or ``"frame"``) and
     ``true_state`` (position, quat, velocity (world), angular_velocity (body),
     rotor_speed, wind_force). The last step (terminated or truncated) adds
-    ``is_success``, ``failure`` and ``outcome``: ``is_success`` (and its older name
-    ``success``), ``failure``, ``task_error`` (the task's ``position_rms``), ``duration``
-    [s], ``position_rms`` [m], ``energy`` [J], ``collisions`` and the task's metrics.
+    ``is_success``, ``failure`` and ``outcome``: ``is_success``, ``failure``,
+    ``task_error`` (the task's ``position_rms``), ``duration`` [s], ``position_rms`` [m], ``energy`` [J], ``collisions`` and the task's metrics.
 
     ## Timing
     Physics, rotor lag and sensors at 1 kHz (1 ms resolution for latencies); the policy
@@ -495,7 +494,6 @@ class HexrotorEnv(RobotEnv):
 
     def _episode_outcome(self, terminated: bool, info: dict[str, Any]) -> dict[str, Any]:
         out = super()._episode_outcome(terminated, info)
-        out["success"] = out["is_success"]  # the older name, in recorded outcomes
         out.update(self._robot_metrics())
         return out
 
