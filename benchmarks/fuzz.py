@@ -275,14 +275,17 @@ class Fuzzer:
 
         # The robot's arguments and its task's (which the env passes on).
         env = gym.make(env_id)
-        owners = (type(env.unwrapped), type(env.unwrapped.task))
+        owners = [type(env.unwrapped), *type(env.unwrapped.task).__mro__]
         env.close()
-        params = [
-            p.name
-            for cls in owners
-            for p in inspect.signature(cls.__init__).parameters.values()
-            if isinstance(p.default, float) and not isinstance(p.default, bool)
-        ]
+        params = sorted(
+            {
+                p.name
+                for cls in owners
+                if "__init__" in vars(cls)
+                for p in inspect.signature(vars(cls)["__init__"]).parameters.values()
+                if isinstance(p.default, float) and not isinstance(p.default, bool)
+            }
+        )
         if not params:
             return
 

@@ -54,3 +54,18 @@ def test_the_outcome_names_the_task_error():
     assert out["task_error_metric"] == "tracking_rmse"
     assert out["task_error"] == out["tracking_rmse"] > 0
     assert out["is_success"] is False and out["failure"] == "not_settled"
+
+
+def test_a_task_runs_in_one_env_only():
+    task = TrackSteps()
+    first, second = JointEnv(task=task), JointEnv(task=task)
+    first.reset(seed=0)
+    with pytest.raises(ValueError, match="already runs in another env"):
+        second.reset(seed=0)
+
+
+def test_a_robot_s_tasks_are_found_by_their_names():
+    from nocgym.envs.ballbot import BallbotEnv
+
+    for name in BallbotEnv.TASKS:
+        assert BallbotEnv(task=name).task.name == name

@@ -16,7 +16,6 @@ import gymnasium as gym
 import numpy as np
 
 from nocgym.io import write_text_atomic
-from nocgym.sim.task import Task
 
 
 def _bounds(low: np.ndarray, high: np.ndarray) -> str:
@@ -41,8 +40,8 @@ def env_page(env_id: str, frames: Path | None, videos: dict[str, Path] | None = 
     u = env.unwrapped
     space = u.action_space
     doc = inspect.getdoc(type(u)) or ""
-    task = u.task if isinstance(u.task, Task) else None
-    task_doc = inspect.getdoc(type(task)) if task is not None else None
+    task = u.task
+    task_doc = inspect.getdoc(type(task))
     lines = [
         f"# {env_id}",
         "",

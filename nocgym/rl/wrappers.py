@@ -122,14 +122,15 @@ class MocapObserver:
                 f"the mocap observer needs a motion-capture hexrotor env (position, quat and "
                 f"gyro blocks); {u.spec.id if u.spec else type(u).__name__} has {sorted(names)}"
             )
-        self._env, self._make = env, MocapEstimator
+        layout, spec = u.obs_layout, u.nominal_model()
+        self._make = lambda: MocapEstimator(layout, spec)
         sc = self._scaling = u.action_scaling
         self._unit = ActionScaling(sc.low, sc.high, sc.nominal, "normalized")
-        self._k_n = u.nominal_model().k_n
+        self._k_n = spec.k_n
         self.size = 15 + sc.low.size
 
     def start(self, obs: np.ndarray) -> np.ndarray:
-        self._estimator = self._make(self._env)
+        self._estimator = self._make()
         self._estimator.start(np.asarray(obs, dtype=np.float64))
         self._last = np.zeros(self._scaling.low.size)
         return self.observe(obs)

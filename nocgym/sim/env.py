@@ -261,8 +261,14 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         mujoco.mj_resetData(self.model, self.data)
         task = self.task
         if self._bound_task is not task:
+            if getattr(task, "env", self) is not self:
+                raise ValueError(
+                    f"task {task.name!r} already runs in another env: a task holds its "
+                    "episode's state, so give each env its own"
+                )
             task.bind(self)  # once the robot is whole: its accessors exist
             self._bound_task = task
+        self._failure = ""
         self.randomized = self._randomizer.apply(rng)
         self._reset_task(rng, options or {})
         mujoco.mj_forward(self.model, self.data)

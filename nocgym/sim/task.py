@@ -114,5 +114,8 @@ def resolve_task(task: str | Task, known: Mapping[str, str], options: dict[str, 
         raise ValueError(f"task {path!r} is not a nocgym.sim.task.Task subclass")
     try:
         return cls(**options)
-    except TypeError as e:  # an unknown keyword: name the task it went to
-        raise TypeError(f"task {cls.name!r} ({path}): {e}") from None
+    except TypeError as e:
+        if "keyword argument" not in str(e):
+            raise
+        # An unknown keyword: name the task it went to.
+        raise TypeError(f"task {cls.name!r} ({path}) takes no such option: {e}") from e

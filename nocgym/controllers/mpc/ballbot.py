@@ -44,7 +44,7 @@ class BallbotTask:
     def __init__(self, layout: ObsLayout, spec: BallbotNominalModel) -> None:
         if spec.action_mode != "torque":
             raise ValueError("the ballbot MPC commands wheel torques: use action_mode='torque'")
-        self.cost_name = f"ballbot-{spec.task}"
+        self.cost_name = f"ballbot-{spec.task.replace('_', '-')}"
         self.spec = spec
         self._rigid = _nmpc.BallbotModel(ballbot_parameters(spec))
         self.model = self._rigid

@@ -427,6 +427,7 @@ class BallbotEnv(RobotEnv):
         "balance": "nocgym.envs.ballbot.balance:Balance",
         "goto": "nocgym.envs.ballbot.goto:GoTo",
         "joystick": "nocgym.envs.ballbot.joystick:Joystick",
+        "figure_eight": "nocgym.envs.ballbot.figure_eight:FigureEight",
     }
     blocks = (
         ("attitude", 3, "rad", "world", "estimated roll, pitch, yaw (Z-Y-X)"),

@@ -20,7 +20,6 @@ from nocgym.envs.fiducial.scene import (
     add_tags,
     build_mjcf,
     tag_box,
-    tag_elements,
     texture_folder,
     xml_with_textures,
 )
@@ -51,7 +50,6 @@ __all__ = [
     "random_trajectory",
     "rig_nominal_model",
     "tag_box",
-    "tag_elements",
     "texture_folder",
     "xml_with_textures",
 ]

@@ -9,6 +9,7 @@ tags at 20 Hz. The policy is an estimator: its action is the rig's pose and velo
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import replace
 from typing import Any, ClassVar
@@ -248,7 +249,8 @@ class FiducialLocalizationEnv(RobotEnv):
             raise ValueError("max_tags must be >= 1")
         self.layout = layout
         task = resolve_task(task, self.TASKS, task_options)
-        if getattr(task, "duration", None) is None:
+        if getattr(task, "duration", None) is None:  # the layout's, on this env's own copy
+            task = copy.copy(task)
             task.duration = float(layout.duration)
         self.episode_seconds = task.duration
         self.obs_layout = ObsLayout([*IMU_HEAD_BLOCKS, *detection_blocks(max_tags), *task.blocks])

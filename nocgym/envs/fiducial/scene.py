@@ -6,7 +6,6 @@ named by their content so that runs share them safely.
 
 from __future__ import annotations
 
-import hashlib
 import os
 from pathlib import Path
 from typing import Any
@@ -115,29 +114,6 @@ def add_tags(root: mjcf.RootElement, layout: TagLayout) -> None:
             "geom", name=name, type="box", size=size, pos=centre, quat=list(tag.quat),
             material=name, group=TAG_GROUP, contype=0, conaffinity=0,
         )  # fmt: skip
-
-
-def tag_elements(layout: TagLayout) -> tuple[str, str]:
-    """The layout's tags as MJCF text for a model built elsewhere: (asset elements,
-    worldbody elements); the textures are written to ``texture_folder``."""
-    assets, geoms = [], []
-    for tag in layout.tags:
-        name = f"tag_{tag.id}"
-        png = tag_texture_png(tag.id)
-        path = _store(hashlib.sha1(png).hexdigest() + ".png", png)
-        assets.append(f'<texture name="{name}" type="2d" file="{path}"/>')
-        assets.append(f'<material name="{name}" texture="{name}"/>')
-        size, centre = tag_box(tag)
-        geoms.append(
-            f'<geom name="{name}" type="box" size="{_v(size)}" pos="{_v(centre)}" '
-            f'quat="{_v(tag.quat)}" material="{name}" group="{TAG_GROUP}" contype="0" '
-            f'conaffinity="0"/>'
-        )
-    return "\n".join(assets), "\n".join(geoms)
-
-
-def _v(values: Any) -> str:
-    return " ".join(repr(float(x)) for x in values)
 
 
 def _store(filename: str, contents: bytes) -> Path:

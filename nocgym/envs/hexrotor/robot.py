@@ -439,7 +439,6 @@ class HexrotorEnv(RobotEnv):
     # -- the loop -----------------------------------------------------------------------
     def _reset_task(self, rng: np.random.Generator, options: dict[str, Any]) -> None:
         self.energy, self.contact, self.crash, self.collisions = 0.0, "", "", 0
-        self._failure = ""
         super()._reset_task(rng, options)
 
     def _before_physics(self) -> None:

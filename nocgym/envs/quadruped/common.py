@@ -81,6 +81,7 @@ class QuadrupedTask(Task[QuadrupedEnv]):
     """
 
     task_error = "final_position_error"
+    pushes = False  # whether the profile's pushes act (the Stand task's option)
     plank_default = False
 
     def __init__(

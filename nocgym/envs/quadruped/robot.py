@@ -234,7 +234,7 @@ class QuadrupedEnv(RobotEnv):
             raise ValueError(f"joint_kp and joint_kd must be finite and >= 0, got {kp}, {kd}")
         self.episode_seconds = max(0.0, task.duration - QUIET_END)
         hardware = load_presets(f.robot).resolve(profile)
-        if not getattr(task, "pushes", False):  # the profile's pushes are a task's choice
+        if not task.pushes:  # the profile's pushes are a task's choice
             hardware = replace(hardware, pushes=())
         self.obs_layout = ObsLayout([*self.blocks, *task.blocks])
         self.xml = assets.load_mjcf(f.robot)
