@@ -275,7 +275,8 @@ class HexrotorEnv(RobotEnv):
     ``true_state`` (position, quat, velocity (world), angular_velocity (body),
     rotor_speed, wind_force). The last step (terminated or truncated) adds
     ``is_success``, ``failure`` and ``outcome``: ``is_success``, ``failure``,
-    ``task_error`` (the task's ``position_rms``), ``duration`` [s], ``position_rms`` [m], ``energy`` [J], ``collisions`` and the task's metrics.
+    ``task_error`` (the task's ``position_rms``), ``duration`` [s], ``position_rms`` [m],
+    ``energy`` [J], ``collisions`` and the task's metrics.
 
     ## Timing
     Physics, rotor lag and sensors at 1 kHz (1 ms resolution for latencies); the policy
