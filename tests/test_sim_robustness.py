@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import nocgym.envs.hexrotor as hexrotor
+import nocgym.envs.hexrotor.robot as hexrotor
 from nocgym.envs.joint import MASS, JointEnv
 
 

@@ -79,6 +79,25 @@ nocgym/Ballbot-Balance-v0:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
+nocgym/Ballbot-FigureEight-v0:
+  n_timesteps: 2000000
+  n_envs: 128
+  policy: MlpPolicy
+  normalize:
+    norm_obs: true
+    norm_reward: true
+  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-0.5)
+  env_wrapper: nocgym.rl.wrappers.UnitActions
+  env_kwargs:
+    profile: nominal
+  n_steps: 32
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
 nocgym/Ballbot-GoTo-v0:
   n_timesteps: 2000000
   n_envs: 128

@@ -79,6 +79,25 @@ nocgym/Ballbot-Balance-v0:
   gradient_steps: 2
   gamma: 0.99
   tau: 0.005
+nocgym/Ballbot-FigureEight-v0:
+  n_timesteps: 500000
+  n_envs: 2
+  policy: MlpPolicy
+  normalize:
+    norm_obs: true
+    norm_reward: false
+  policy_kwargs: dict(net_arch=[256, 256], activation_fn=nn.ReLU, log_std_init=-3.0)
+  env_wrapper: nocgym.rl.wrappers.UnitActions
+  env_kwargs:
+    profile: nominal
+  learning_rate: 0.001
+  buffer_size: 500000
+  learning_starts: 5000
+  batch_size: 256
+  train_freq: 1
+  gradient_steps: 2
+  gamma: 0.99
+  tau: 0.005
 nocgym/Ballbot-GoTo-v0:
   n_timesteps: 500000
   n_envs: 2
