@@ -503,8 +503,12 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
     def _report_outcome(info: dict[str, Any], outcome: dict[str, Any]) -> None:
         """Puts an episode's summary in ``info``: ``outcome`` and its verdict on top.
 
-        ``outcome`` must hold ``is_success`` and ``failure`` (``""`` exactly on success).
+        ``outcome`` must hold the keys of ``OUTCOME_SCHEMA``, and ``failure`` is ``""``
+        exactly on success.
         """
+        missing = [k for k in OUTCOME_SCHEMA if k not in outcome]
+        if missing:
+            raise ValueError(f"outcome lacks {missing} of the schema {OUTCOME_SCHEMA}")
         success, failure = bool(outcome["is_success"]), str(outcome["failure"])
         if success != (failure == ""):
             raise ValueError(f"outcome is_success={success} contradicts failure={failure!r}")

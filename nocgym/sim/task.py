@@ -5,11 +5,11 @@ robot: its MJCF, actuation, sensors, named state accessors and ``nominal_model()
 ``Task`` is everything episodic: its observation blocks (after the robot's), the initial
 state and the draws of an episode, the reward terms, the failure rule and the metrics.
 ``RobotEnv`` runs the loop, truncates at ``task.duration``, sums the reward terms and
-reports every episode in one outcome schema (``RobotEnv.outcome_schema``).
+reports every episode in one outcome schema (``nocgym.sim.env.OUTCOME_SCHEMA``).
 
-A task is bound to one env before its first reset (``bind``) and reads and writes the
-robot through the env. A new task is one file with a ``Task`` subclass and one
-registration line that names it.
+A task runs in one env: the env binds it (``bind``) at its first reset, and the task
+then reads and writes the robot through the env. A new task is one file with a ``Task``
+subclass and one registration line that names it.
 """
 
 from __future__ import annotations
