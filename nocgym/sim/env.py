@@ -252,6 +252,16 @@ class RobotEnv(gym.Env[np.ndarray, np.ndarray]):
         """Simulated time since reset [s]."""
         return self._steps * self.physics_dt
 
+    @property
+    def steps(self) -> int:
+        """Physics steps since reset."""
+        return self._steps
+
+    @property
+    def next_time(self) -> float:
+        """The time the control step under way ends at [s] (what ``before_physics`` plans for)."""
+        return (self._steps + self.decimation) * self.physics_dt
+
     # -- the loop -----------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -72,7 +72,7 @@ class FigureEight(GoalTask):
     def before_physics(self) -> None:
         # The goal at the time of the next observation, the end of this step.
         env = self.env
-        self._goal, self._goal_vel = self.reference((env._steps + env.decimation) * env.physics_dt)
+        self._goal, self._goal_vel = self.reference(env.next_time)
 
     def verdict(self, metrics: dict[str, Any]) -> str:
         return "" if metrics["tracking_rmse"] <= self.tracking_tolerance else "far_from_goal"

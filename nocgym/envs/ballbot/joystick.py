@@ -51,7 +51,7 @@ class Joystick(GoalTask):
     def before_physics(self) -> None:
         # The goal at the time of the next observation, the end of this step.
         env = self.env
-        self._move_goal((env._steps + env.decimation) * env.physics_dt)
+        self._move_goal(env.next_time)
 
     def _move_goal(self, t: float) -> None:
         starts, poses, rates = self._joystick

@@ -161,7 +161,7 @@ class GoTo(FlightTask):
 
     def reward_terms(self, action: np.ndarray) -> dict[str, float]:
         env = self.env
-        if env._steps == self._waypoint_step:
+        if env.steps == self._waypoint_step:
             self._reached = dict(zip(ERRORS, self._errors(), strict=True))
         self.track()
         s = (env.time - self.waypoint["time"]) / self.time_sigma
@@ -173,7 +173,7 @@ class GoTo(FlightTask):
 
     def step_info(self, info: dict[str, Any]) -> None:
         super().step_info(info)
-        if self.env._steps == self._waypoint_step and self._reached:
+        if self.env.steps == self._waypoint_step and self._reached:
             info["waypoint"] = dict(self._reached)
 
     def metrics(self) -> dict[str, Any]:

@@ -150,7 +150,7 @@ class WindowPass(FlightTask):
         p = prev + lam * (p1 - prev)
         n = env.previous_z + lam * (env.body_z - env.previous_z)
         roll = math.atan2(-float(n[1]), float(n[2]))  # rotor plane's line in the wall plane
-        t = (env._steps - env.decimation * (1.0 - lam)) * env.physics_dt
+        t = (env.steps - env.decimation * (1.0 - lam)) * env.physics_dt
         inside = next((w for w in self.windows if w.contains(p)), None)
         u, v = self.target.offset(p)
         self.passed = {
@@ -289,7 +289,7 @@ class TwoWindowPass(WindowPass):
     def before_physics(self) -> None:
         # Switch so that the observation at the switch time shows the new target.
         env = self.env
-        if env._steps < self._switch_step <= env._steps + env.decimation:
+        if env.steps < self._switch_step <= env.steps + env.decimation:
             self._select(1 - self._index)
             self._prev_distance = math.dist(env.position, self.reference)
 

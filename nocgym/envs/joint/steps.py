@@ -112,7 +112,7 @@ class TrackSteps(Task[JointEnv]):
         # The target of the time this step ends at: the observation then shows the target
         # the step was scored against.
         env = self.env
-        k = min((env._steps + env.decimation) // self._steps_per_target, self._last_interval)
+        k = min((env.steps + env.decimation) // self._steps_per_target, self._last_interval)
         if k != self._interval:  # a jump: the last hold is over, score where it ended
             self._settle_errors.append(abs(self._target - env.position))
             self._interval = k

@@ -161,9 +161,9 @@ class QuadrupedTask(Task[QuadrupedEnv]):
 
     def before_physics(self) -> None:
         env = self.env
-        self._update_inputs((env._steps + env.decimation) * env.physics_dt)
+        self._update_inputs(env.next_time)
         if self._plank_event is not None:
-            self._move_plank(env._steps * env.physics_dt)
+            self._move_plank(env.time)
 
     def _move_plank(self, t: float) -> None:
         start, foot, _ = self._plank_event
@@ -194,7 +194,7 @@ class QuadrupedTask(Task[QuadrupedEnv]):
         }
         self._steps += 1
         self._max_tilt = max(self._max_tilt, s["tilt"])
-        in_flight = self._task_terms(s, terms, env._steps * env.physics_dt)
+        in_flight = self._task_terms(s, terms, env.time)
         height_err = s["z"] - env.standing_height - max(0.0, self._plank_lift) / 4
         terms["reward_height"] = 0.0 if in_flight else -w["height"] * height_err**2 * dt
         self._sq_position += self._position_error**2
@@ -243,7 +243,7 @@ class QuadrupedTask(Task[QuadrupedEnv]):
                 "torque_peak": float(peaks.max()),
                 "torque_peaks": dict(zip(env.joint_names, peaks.tolist(), strict=True)),
                 "energy": float(env.actuator_work.sum()),
-                "episode_time": env._steps * env.physics_dt,
+                "episode_time": env.time,
             }
         )
         return out
