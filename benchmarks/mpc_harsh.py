@@ -113,6 +113,16 @@ def _robot(env_id: str) -> str:
     raise ValueError(f"no harsh-profile ablation for {env_id}")
 
 
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with the tables of ``extra`` merged in, key by key."""
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value)
+        else:
+            base[key] = value
+    return base
+
+
 # -- episodes in worker processes ---------------------------------------------------------
 _CACHE: dict[str, Any] = {}
 
@@ -201,6 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ablation", action="store_true",
                    help="also nominal + each harsh element, and harsh and nominal")
     p.add_argument("--cost", choices=["published", "plain"], default="published")
+    p.add_argument("--set", default="", metavar="JSON",
+                   help="cost overrides on top of --cost, as JSON: "
+                   '\'{"hardware": {"drive_pd": false}}\'')
     p.add_argument("--profile", default="harsh", help="the profile of the main rows")
     p.add_argument("--out", default=str(RESULTS))
     args = p.parse_args(argv)
@@ -212,7 +225,9 @@ def main(argv: list[str] | None = None) -> int:
         envs = [e for e in envs if e in args.envs.split(",")]
     cases = []
     for env_id in envs:
-        cost = PLAIN[_robot(env_id)] if args.cost == "plain" else None
+        cost = PLAIN.get(_robot(env_id)) if args.cost == "plain" else None
+        if args.set:
+            cost = _merge(copy.deepcopy(cost or {}), json.loads(args.set))
         cases.append((env_id, args.profile, args.profile, cost))
         if args.ablation:
             cases.append((env_id, "nominal", "nominal", cost))

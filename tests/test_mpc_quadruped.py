@@ -126,3 +126,45 @@ def test_swing_apexes_follow_the_envs_clock_unless_the_cost_sets_another_frequen
     follows, own = apex_times[0.0], apex_times[2.5]
     assert follows[0] != follows[1]  # moved by the env's clock
     assert own[0] == own[1] and len(own[0]) > 0  # its own clock: the reading does not matter
+
+
+def test_without_the_drive_pd_the_targets_null_it_and_the_velocity_estimate_is_filtered():
+    """``drive_pd = false``: the PD targets make the drive's PD add nothing at the
+    measured joint state, so the torques sent are the MPC's; ``velocity_filter``
+    low-passes the base velocity estimate the solver and its feedback see."""
+    env = gym.make(
+        "nocgym/ANYmal-Trot-v0", action_mode="pd_ff", action_units="physical", duration=0.1
+    )
+    spec = env.unwrapped.nominal_model()
+    hardware = {"drive_pd": False, "velocity_filter": 0.02}
+    policy = MPCPolicy(env, cost={"solver": {"threads": 1}, "hardware": hardware})
+    base = MPCPolicy(env, cost={"solver": {"threads": 1}})
+    v = env.unwrapped.obs_layout["base_linear_velocity"].slice
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    base.reset()
+    fed, seen = [], []
+    for step in range(20):
+        obs[v] += (0.1, 0.0, 0.0) if step % 2 else (-0.1, 0.0, 0.0)  # noise on the estimate
+        fed.append(float(obs[v][0]))
+        action = policy.act(obs)
+        planned = base.act(obs)
+        x = policy.task._last_state
+        targets, torques = action[:12], action[12:]
+        pd = spec.kp * (targets - x[6:18]) - spec.kd * x[24:]
+        assert np.abs(pd).max() < 1e-3 * spec.kp  # float32 targets
+        assert np.abs(torques).max() <= spec.torque_limit + 1e-4
+        # The published cost sends the plan's joints: the drive's PD acts.
+        assert np.abs(planned[:12] - targets).max() > 1e-4
+        seen.append(float(x[18]))
+        obs, *_ = env.step(action)
+    env.close()
+    # A first-order low-pass of 20 ms at 2.5 ms steps: the +-0.1 m/s alternation is cut
+    # to about a tenth.
+    expected = [fed[0]]
+    for f in fed[1:]:
+        expected.append(expected[-1] + 0.125 * (f - expected[-1]))
+    assert seen == pytest.approx(expected, abs=1e-6)
+    assert np.abs(np.diff(seen)).max() < 0.3 * np.abs(np.diff(fed)).min()
+    with pytest.raises(ValueError, match=r"hardware\.velocity_filter"):
+        MPCPolicy(env, cost={"hardware": {"velocity_filter": -0.01}})

@@ -22,7 +22,8 @@ naming the key and its bound. This is the one place the cost parameters are vali
   ``solver.linearization`` from their lists;
 - ``task``: ``*weight*`` entries >= 0, ``*spread`` > 0, ``ground_filter`` > 0,
   ``speed`` > 0, ``torque_share`` in (0, 1], and ``brake_time``, ``offset``,
-  ``walk_speed``, ``walk_gain``, ``gait_frequency`` >= 0.
+  ``walk_speed``, ``walk_gain``, ``gait_frequency`` >= 0;
+- ``hardware``: ``velocity_filter`` >= 0 (the disturbance estimates check their own).
 
 The bounds make the time of one update bounded (see ``MPCPolicy``): at most
 ``1 + max_iterations (1 + 10)`` rollouts, ``max_iterations`` linearizations and one
@@ -246,6 +247,9 @@ def validate(config: dict[str, Any]) -> dict[str, Any]:
             lo, hi, open_lo = _TASK_BOUNDS[key]
             for v in values:
                 _bound(name, v, lo, hi, open_lo)
+    hw = config.get("hardware", {})
+    if "velocity_filter" in hw:
+        _bound("hardware.velocity_filter", hw["velocity_filter"], 0.0, None, False)
     return config
 
 

@@ -16,6 +16,20 @@ model sees is estimated from the feet that report contact: the height under each
 low-pass filtered (the thesis fits a plane through the stance feet; one height per foot
 also keeps a plank under one foot). The action is ``pd_ff``: the optimized torques as
 feedforward and the optimized joint trajectory as the PD targets, as on the robots.
+
+What the MPC knows: the URDF's rigid-body model, the smooth contact model of its cost
+file, the standing pose and the torque limit of ``nominal_model()``, and the drive's PD
+gains. What it does not know: the drive loop and its delay (``actuator``) beyond what
+the ``[hardware]`` table does with them, the sensors' noise and delays, pushes, the true
+masses and the ground's friction. The ``[hardware]`` table:
+
+- ``drive_pd = false`` sets the PD targets so that the drive's PD adds nothing at the
+  measured state (``q* = q + kd/kp dq``): the MPC's own Riccati feedback is then the
+  only feedback. Behind a slow drive loop and a few milliseconds of delay (``harsh``:
+  w_n 110 rad/s, 5 ms) the stiff embedded PD rings and the robot collapses; the MPC's
+  gains, computed at the control rate, hold.
+- ``velocity_filter`` [s] low-passes the base velocity estimate before the solver and
+  the feedback see it (0: the estimate as it is), against a noisy estimate.
 """
 
 from __future__ import annotations
@@ -84,6 +98,9 @@ class QuadrupedTask:
         self.model = quadruped_model(self.spec, contact_model(config["contact"]))
         c = config["task"]
         self.feedback = bool(c["feedback"])
+        hw = config["hardware"]
+        self.drive_pd = bool(hw["drive_pd"])
+        self.velocity_time = float(hw["velocity_filter"])
         self.ground_time = float(c["ground_filter"])
         self.torque_share = float(c["torque_share"])
         if self.kind in ("trot", "walk_to"):
@@ -118,6 +135,7 @@ class QuadrupedTask:
         self._anchor: np.ndarray | None = None
         self._t_obs = 0.0
         self._command = np.zeros(3)
+        self._velocity: np.ndarray | None = None  # the filtered base velocity
         # The measured state the action's PD bound is taken at: standing until measured.
         self._last_state = self.model_state_reference()
         self._last_state[2] = self.spec.standing_height
@@ -145,9 +163,20 @@ class QuadrupedTask:
         if self._yaw is None:
             self._yaw = float(x[YAW])
         self._yaw = x[YAW] = wrap_angle(float(x[YAW]), self._yaw)
+        if self.velocity_time > 0:
+            self._filter_velocity(x)
         self._estimate_ground(x, obs[s["contact"]] > 0.5)
         self._last_state = x
         return x, t
+
+    def _filter_velocity(self, x: np.ndarray) -> None:
+        """Replaces the base velocity of ``x`` by its first-order low-pass."""
+        v = x[NQ : NQ + 3]
+        if self._velocity is None:
+            self._velocity = v.copy()
+        else:
+            self._velocity += min(1.0, self.dt / self.velocity_time) * (v - self._velocity)
+        x[NQ : NQ + 3] = self._velocity
 
     def _estimate_ground(self, x: np.ndarray, stance: np.ndarray) -> None:
         height = self.model.foot_positions(x)[:, 2] - self.spec.foot_radius
@@ -284,12 +313,15 @@ class QuadrupedTask:
         pass
 
     def action(self, u: np.ndarray, planned: np.ndarray | None = None) -> np.ndarray:
+        x, spec = self._last_state, self.spec
         targets = self.pose
-        if planned is not None and np.isfinite(planned[6:NQ]).all():
-            targets = np.clip(planned[6:NQ], self.spec.position_lower, self.spec.position_upper)
+        if not self.drive_pd and spec.kp > 0:  # the drive's PD adds nothing at x
+            targets = x[6:NQ] + spec.kd / spec.kp * x[NQ + 6 :]
+        elif planned is not None and np.isfinite(planned[6:NQ]).all():
+            targets = planned[6:NQ]
+        targets = np.clip(targets, spec.position_lower, spec.position_upper)
         # The robot adds its PD to the feedforward: keep the sum, at the measured joint
         # state, inside the torque limit.
-        x, spec = self._last_state, self.spec
         pd = spec.kp * (targets - x[6:NQ]) - spec.kd * x[NQ + 6 :]
         limit = self.torque_share * spec.torque_limit
         u = np.clip(u, -limit - pd, limit - pd).clip(-limit, limit)
