@@ -16,7 +16,7 @@ import numpy as np
 
 from nocgym.envs.ballbot.robot import FALL_TILT, WHEEL_TORQUE_LIMIT, BallbotEnv
 from nocgym.geometry import wrap_angle
-from nocgym.sim.rewards import tolerance
+from nocgym.sim.rewards import long_tail_tolerance, tolerance
 from nocgym.sim.task import Task
 
 POSITION_MARGIN = 2.0  # [m] distance at which the coarse position reward is 0.1
@@ -34,11 +34,12 @@ class GoalTask(Task[BallbotEnv]):
     ## Rewards
     ``reward = reward_alive + reward_position + reward_yaw + reward_tilt + reward_effort``,
     each a rate per second of simulated time (multiplied by ``dt``): ``reward_alive =
-    alive_weight`` while upright, ``reward_position = position_weight (tolerance(d, 0,
-    2 m) + tolerance(d, 0, goal_radius)) / 2`` for the distance ``d = |p - g|`` [m]
-    (``nocgym.sim.rewards.tolerance``: 1 on the goal, 0.1 one margin out; the first
-    term pulls from anywhere a goal can be, the second pays for the last centimetres, and
-    a robot that runs away from its goal to keep its balance loses both), ``reward_yaw =
+    alive_weight`` while upright, ``reward_position = position_weight
+    (long_tail_tolerance(d, 0, 2 m) + tolerance(d, 0, goal_radius)) / 2`` for the
+    distance ``d = |p - g|`` [m] (``nocgym.sim.rewards``: 1 on the goal, 0.1 one margin
+    out; the first term, ``1 / (1 + (1.5 d)^2)``, still slopes 5-10 m out, where a policy
+    that balances but drifts ends up, the second pays for the last centimetres, and a
+    robot that runs away from its goal to keep its balance loses both), ``reward_yaw =
     -yaw_weight * wrap(yaw - yaw_goal)^2``, ``reward_tilt = -tilt_weight * tilt^2``
     [rad^2] and ``reward_effort = -effort_weight * sum((tau / 5 N m)^2)``, from the true
     state and the torques the motors delivered. An episode returns at most
@@ -159,7 +160,8 @@ class GoalTask(Task[BallbotEnv]):
             * 0.5
             * dt
             * (
-                tolerance(pos_err, 0.0, POSITION_MARGIN) + tolerance(pos_err, 0.0, self.goal_radius)
+                long_tail_tolerance(pos_err, 0.0, POSITION_MARGIN)
+                + tolerance(pos_err, 0.0, self.goal_radius)
             ),
             "reward_yaw": -w["yaw"] * yaw_err * yaw_err * dt,
             "reward_tilt": -w["tilt"] * tilt * tilt * dt,
