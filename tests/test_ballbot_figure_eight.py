@@ -106,3 +106,19 @@ def test_doing_nothing_fails():
     assert rms == pytest.approx(math.sqrt(0.5 + 0.125), rel=1e-3)
     assert task.verdict({"tracking_rmse": rms}) == "far_from_goal"
     env.close()
+
+
+def test_mpc_tracks_the_first_lap_with_its_published_cost():
+    """The published cost (the joystick's weights, 10x on position): a tracking RMSE of
+    0.13-0.15 m over whole episodes, seeds 0-2; here the first lap, 15 s."""
+    from nocgym.controllers.mpc import MPCPolicy
+
+    env = gym.make(ID, duration=15.0)
+    policy = MPCPolicy(env)
+    assert policy.task.cost_name == "ballbot-figure-eight"
+    info, goals = run(env.unwrapped, policy, seed=0)
+    outcome = info["outcome"]
+    assert info["is_success"] and outcome["falls"] == 0, outcome
+    assert outcome["tracking_rmse"] < 0.2 and policy.failures == 0
+    assert goals[:, 0].max() > 0.99 and goals[:, 0].min() < -0.99
+    env.close()
