@@ -166,3 +166,16 @@ def test_exclude_leaves_out_ids_and_tags():
     assert not any("HyQ" in e or "ANYmal" in e for e in suite.envs)
     with pytest.raises(ValueError, match="exclude leaves no env"):
         parse_suite(table(envs=["nocgym/Joint-v0"], exclude=["paper6"]), "s.toml")
+
+
+@pytest.mark.parametrize(
+    "name", ["quick", "leaderboard-mpc", "leaderboard-mpc-async", "leaderboard-quadruped-mpc"]
+)
+def test_every_policy_of_the_shipped_mpc_suites_builds_on_each_of_its_envs(name):
+    """An env newly tagged into a suite (a tag such as ``ballbot``) needs what the
+    suite's policies need, here a published MPC cost: the preflight builds them all."""
+    from nocgym.bench.runner import preflight
+
+    suite = load_suite(name)
+    built = preflight(suite)
+    assert {env for env, _, _ in built} == {t.env_id for t in suite.tasks()}
