@@ -72,6 +72,7 @@ def test_every_published_cost_file_loads_and_builds_its_policy():
         "ballbot-balance": "nocgym/Ballbot-Balance-v0",
         "ballbot-goto": "nocgym/Ballbot-GoTo-v0",
         "ballbot-joystick": "nocgym/Ballbot-Joystick-v0",
+        "ballbot-figure-eight": "nocgym/Ballbot-FigureEight-v0",
         "joint": "nocgym/Joint-v0",
     }
     for name, env_id in ids.items():
