@@ -4,8 +4,9 @@
 hexrotor and ballbot tasks in ``harsh`` (the acceptance table); ``--ablation`` also runs
 every element of ``harsh`` alone on top of ``nominal`` (and ``harsh`` without it), with
 the plain costs (``--cost plain``: the MPC that knows nothing of the hardware) or the
-published ones, so that each cause has its own success count. ``--jobs 2`` runs two
-episodes at a time. Records go to ``benchmarks/results/mpc_harsh.json`` with the command.
+published ones, so that each cause has its own success count; ``--set JSON`` adds cost
+overrides (``'{"hardware": {"drive_pd": false}}'`` for the quadrupeds' drive option).
+``--jobs 2`` runs two episodes at a time. Records go to ``benchmarks/results/mpc_harsh.json`` with the command.
 """
 
 from __future__ import annotations
