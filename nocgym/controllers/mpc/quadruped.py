@@ -26,8 +26,9 @@ masses and the ground's friction. The ``[hardware]`` table:
 - ``drive_pd = false`` sets the PD targets so that the drive's PD adds nothing at the
   measured state (``q* = q + kd/kp dq``): the MPC's own Riccati feedback is then the
   only feedback. Behind a slow drive loop and a few milliseconds of delay (``harsh``:
-  w_n 110 rad/s, 5 ms) the stiff embedded PD rings and the robot collapses; the MPC's
-  gains, computed at the control rate, hold.
+  w_n 110 rad/s, 5 ms) the stiff embedded PD rings and the robot collapses; without it
+  HyQ's trot holds in 8 of 10 ``harsh`` episodes (ANYmal's still falls, later). Off in
+  the published costs: under ``nominal`` it costs ANYmal's trot accuracy.
 - ``velocity_filter`` [s] low-passes the base velocity estimate before the solver and
   the feedback see it (0: the estimate as it is), against a noisy estimate.
 """
