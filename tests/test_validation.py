@@ -56,6 +56,9 @@ def test_bad_joint_parameters_are_refused_by_name(kwargs, words):
         ("nocgym/HyQ-Stand-v0", {"joint_kp": math.inf}, "joint_kp"),
         ("nocgym/HyQ-Stand-v0", {"trot_command": (math.nan, 0.0, 0.0)}, "trot_command"),
         ("nocgym/Hexrotor-GoTo-v0", {"tolerance": (0.1, math.inf, 0.3)}, "tolerance"),
+        # the margins of the fine reward terms: zero would divide by zero at the first step
+        ("nocgym/Hexrotor-Hover-v0", {"success_rms": 0.0}, "success_rms must be > 0"),
+        ("nocgym/Joint-v0", {"settle_tolerance": 0.0}, "settle_tolerance must be > 0"),
     ],
 )
 def test_every_env_checks_its_arguments(env_id, kwargs, words):

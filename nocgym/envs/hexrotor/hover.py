@@ -90,6 +90,8 @@ class Hover(FlightTask):
     ) -> None:
         if start_offset < 0 or start_yaw_offset < 0:
             raise ValueError("start_offset and start_yaw_offset must be >= 0")
+        if not success_rms > 0:  # also the margin of the fine position reward
+            raise ValueError(f"success_rms must be > 0 m, got {success_rms!r}")
         super().__init__(duration, effort_weight, crash_penalty)
         self.start_offset, self.start_yaw_offset = start_offset, start_yaw_offset
         self.alive_weight = alive_weight

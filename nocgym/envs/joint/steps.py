@@ -74,6 +74,8 @@ class TrackSteps(Task[JointEnv]):
             raise ValueError(f"step_size must be in (0, {TRAVEL}) m, got {step_size!r}")
         if not step_interval > 0:
             raise ValueError(f"step_interval must be > 0 s, got {step_interval!r}")
+        if not settle_tolerance > 0:  # also the margin of the fine tracking reward
+            raise ValueError(f"settle_tolerance must be > 0 m, got {settle_tolerance!r}")
         self.step_size, self.step_interval = step_size, step_interval
         self.tracking_weight, self.effort_weight = tracking_weight, effort_weight
         self.settle_tolerance = settle_tolerance
