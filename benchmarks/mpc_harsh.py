@@ -6,7 +6,8 @@ every element of ``harsh`` alone on top of ``nominal`` (and ``harsh`` without it
 the plain costs (``--cost plain``: the MPC that knows nothing of the hardware) or the
 published ones, so that each cause has its own success count; ``--set JSON`` adds cost
 overrides (``'{"hardware": {"drive_pd": false}}'`` for the quadrupeds' drive option).
-``--jobs 2`` runs two episodes at a time. Records go to ``benchmarks/results/mpc_harsh.json`` with the command.
+``--jobs 2`` runs two episodes at a time. Records go to
+``benchmarks/results/mpc_harsh.json`` with the command.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.nmpc_flight import THESIS_COST
+from nocgym.sim.profile import _merge as merge_tables  # tables merged key by key, copied
 
 RESULTS = Path(__file__).parent / "results" / "mpc_harsh.json"
 HEXROTOR = [
@@ -112,16 +114,6 @@ def _robot(env_id: str) -> str:
         if robot in env_id.lower():
             return robot
     raise ValueError(f"no harsh-profile ablation for {env_id}")
-
-
-def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    """``base`` with the tables of ``extra`` merged in, key by key."""
-    for key, value in extra.items():
-        if isinstance(value, dict) and isinstance(base.get(key), dict):
-            _merge(base[key], value)
-        else:
-            base[key] = value
-    return base
 
 
 # -- episodes in worker processes ---------------------------------------------------------
@@ -228,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in envs:
         cost = PLAIN.get(_robot(env_id)) if args.cost == "plain" else None
         if args.set:
-            cost = _merge(copy.deepcopy(cost or {}), json.loads(args.set))
+            cost = merge_tables(cost or {}, json.loads(args.set))
         cases.append((env_id, args.profile, args.profile, cost))
         if args.ablation:
             cases.append((env_id, "nominal", "nominal", cost))
