@@ -83,6 +83,10 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
     for name in ("leaderboard-mpc-async", "leaderboard-quadruped-mpc"):
         assert {p.kwargs["method"] for p in load_suite(name).policies} == {"ilqr", "gnms"}
     assert set(load_suite("leaderboard-quadruped-mpc").envs) == set(parts[0])
+    # every env has its rows under harsh hardware, MPC included
+    harsh = ("leaderboard", "leaderboard-mpc", "leaderboard-quadruped", "leaderboard-fiducial",
+             "leaderboard-quadruped-mpc")
+    assert all("harsh" in load_suite(n).profiles for n in harsh)
 
 
 def _refused_before_any_episode(suite_table, tmp_path, message):
