@@ -294,20 +294,17 @@ def test_reward_is_the_sum_of_its_terms():
 
 
 def test_position_reward_falls_with_the_distance_to_the_goal():
-    """The bounded position term: full on the goal, 0.8 at the success radius (the fine
-    term 0.69, the coarse one 0.92), (0.64 + 0.1) / 2 at 2.5 radii, where the fine term
-    is 0.1, and 0.1 x 1/2 two metres out."""
+    """The bounded position term: full on the goal, about half at the success radius (the
+    fine term spent, the coarse one nearly whole), 0.1 x 1/2 two metres out."""
     env = BallbotEnv(action_units="physical", task="balance")
     env.reset(seed=0)
     rates = []
-    r = env.task.goal_radius
-    for d in (0.0, r, 2.5 * r, 2.0):
+    for d in (0.0, env.task.goal_radius, 2.0):
         env.unwrapped._qpos[0] = d  # the ball's x, the goal at the origin
         rates.append(env._reward_terms(np.zeros(3))["reward_position"] / env.dt)
     assert rates[0] == pytest.approx(1.0)
-    assert rates[1] == pytest.approx(0.80, abs=0.01)
-    assert rates[2] == pytest.approx(0.37, abs=0.01)
-    assert rates[3] == pytest.approx(0.05, abs=0.01)
+    assert 0.5 < rates[1] < 0.6
+    assert rates[2] == pytest.approx(0.05, abs=0.01)
 
 
 def test_final_step_reports_the_episode():

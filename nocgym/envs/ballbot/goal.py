@@ -20,7 +20,6 @@ from nocgym.sim.rewards import long_tail_tolerance, tolerance
 from nocgym.sim.task import Task
 
 POSITION_MARGIN = 2.0  # [m] distance at which the coarse position reward is 0.1
-FINE_MARGIN = 2.5  # [goal radii] distance at which the fine position reward is 0.1
 
 
 class GoalTask(Task[BallbotEnv]):
@@ -36,14 +35,11 @@ class GoalTask(Task[BallbotEnv]):
     ``reward = reward_alive + reward_position + reward_yaw + reward_tilt + reward_effort``,
     each a rate per second of simulated time (multiplied by ``dt``): ``reward_alive =
     alive_weight`` while upright, ``reward_position = position_weight
-    (long_tail_tolerance(d, 0, 2 m) + tolerance(d, 0, 2.5 goal_radius)) / 2`` for the
+    (long_tail_tolerance(d, 0, 2 m) + tolerance(d, 0, goal_radius)) / 2`` for the
     distance ``d = |p - g|`` [m] (``nocgym.sim.rewards``: 1 on the goal, 0.1 one margin
     out; the first term, ``1 / (1 + (1.5 d)^2)``, still slopes 5-10 m out, where a policy
-    that balances but drifts ends up; the second, a Gaussian 0.1 at 2.5 success radii,
-    pays for coming back into the success disc after a push: with a margin of one radius
-    it paid almost nothing beyond 1.5 radii, and policies that balanced lingered
-    0.2-0.9 m out for seconds; a robot that runs away from its goal to keep its balance
-    loses both), ``reward_yaw =
+    that balances but drifts ends up, the second pays for the last centimetres, and a
+    robot that runs away from its goal to keep its balance loses both), ``reward_yaw =
     -yaw_weight * wrap(yaw - yaw_goal)^2``, ``reward_tilt = -tilt_weight * tilt^2``
     [rad^2] and ``reward_effort = -effort_weight * sum((tau / 5 N m)^2)``, from the true
     state and the torques the motors delivered. An episode returns at most
@@ -165,7 +161,7 @@ class GoalTask(Task[BallbotEnv]):
             * dt
             * (
                 long_tail_tolerance(pos_err, 0.0, POSITION_MARGIN)
-                + tolerance(pos_err, 0.0, FINE_MARGIN * self.goal_radius)
+                + tolerance(pos_err, 0.0, self.goal_radius)
             ),
             "reward_yaw": -w["yaw"] * yaw_err * yaw_err * dt,
             "reward_tilt": -w["tilt"] * tilt * tilt * dt,
