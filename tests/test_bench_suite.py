@@ -87,6 +87,10 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
     harsh = ("leaderboard", "leaderboard-mpc", "leaderboard-quadruped", "leaderboard-fiducial",
              "leaderboard-quadruped-mpc")
     assert all("harsh" in load_suite(n).profiles for n in harsh)
+    # the fiducial hover has its MPC row (behind the EKF), the localization task none
+    rows = {(t.env_id, t.policy.name) for t in load_suite("leaderboard-fiducial").tasks()}
+    assert ("nocgym/Hexrotor-FiducialHover-v0", "mpc") in rows
+    assert ("nocgym/Fiducial-Localization-v0", "mpc") not in rows
 
 
 def _refused_before_any_episode(suite_table, tmp_path, message):

@@ -4,7 +4,12 @@ import gymnasium as gym
 import numpy as np
 
 import nocgym  # noqa: F401  (registers the envs)
-from nocgym.estimation.policy import EstimatorController, FiducialCascade, mocap_layout
+from nocgym.bench.policy import PolicySpec
+from nocgym.estimation.policy import (
+    FiducialCascade,
+    FiducialMPC,
+    mocap_layout,
+)
 
 
 def test_a_motion_capture_controller_gets_its_head_blocks_and_the_task_s():
@@ -37,15 +42,14 @@ def test_fiducial_hover_holds_position_within_10_cm_rms_in_nominal():
 
 
 def test_the_composition_takes_the_mpc_policy_as_well():
-    from nocgym.controllers.mpc.policy import MPCPolicy
-
     env = gym.make("nocgym/Hexrotor-FiducialHover-v0", duration=1.0)
-    # The published hexrotor cost solves every 10 ms: every other 5 ms step here.
-    policy = EstimatorController.from_env(
-        env, lambda *plant: MPCPolicy.from_spec(*plant, cost={"solver": {"resolve_every": 2}})
-    )
+    # as a suite's class row builds it
+    spec = PolicySpec(name="mpc", kind="class", target="nocgym.estimation.policy:FiducialMPC")
+    policy = spec.build(env, "nocgym/Hexrotor-FiducialHover-v0")
+    assert isinstance(policy.controller, FiducialMPC)
+    assert policy.controller.controller.resolve_every == 2
     obs, _ = env.reset(seed=0)
-    policy.reset()
+    policy.reset(0)
     while True:
         action = policy.act(obs)
         assert np.all(np.isfinite(action)) and action.shape == (6,)
@@ -54,3 +58,4 @@ def test_the_composition_takes_the_mpc_policy_as_well():
             break
     assert info["outcome"]["failure"] in ("", "tracking_error")
     assert info["outcome"]["position_rms"] < 0.1
+    assert policy.stats()["solves"] > 0  # the MPC's own statistics reach the record

@@ -10,8 +10,11 @@ Adapters, each built by a ``PolicySpec`` of a suite file:
 - ``zero``: the zero action, clipped to the action bounds;
 - ``random``: uniform in the action bounds, from a generator seeded per episode;
 - ``reference``: the env's registered classic controller (``Registration.reference``);
-- ``class``: any ``module:Class`` built as ``Class(env, **kwargs)`` with ``reset()`` and
-  ``act(obs)``: MPC (``nocgym.controllers.mpc:MPCPolicy``) and user controllers;
+- ``class``: any ``module:Class`` with ``reset()`` and ``act(obs)``, built as
+  ``Class.from_env(env, **kwargs)`` where it has ``from_env`` (nocgym's controllers and
+  composed policies, which are built from a layout and a spec sheet), else as
+  ``Class(env, **kwargs)``: MPC (``nocgym.controllers.mpc:MPCPolicy``), the reference
+  controllers with other gains, and user controllers;
 - ``sb3``: a Stable-Baselines3 policy file (``nocgym.rl.artifact``: loaded without
   unpickling when it has its JSON sidecar; otherwise only with ``trust_pickle``);
 - an ``estimator`` (``module:Class`` built as ``Class(env, **estimator_kwargs)``, with
@@ -287,9 +290,9 @@ class PolicySpec:
             policy = ControllerPolicy(controller, identity)
         elif self.kind == "class":
             cls = import_object(self.target, f"policy {self.name!r} target")
-            controller = self._construct(
-                f"{self.target}(env, **kwargs)", lambda: cls(env, **self.kwargs)
-            )
+            build = getattr(cls, "from_env", cls)
+            call = f"{self.target}{'.from_env' if build is not cls else ''}(env, **kwargs)"
+            controller = self._construct(call, lambda: build(env, **self.kwargs))
             identity |= {
                 "class": self.target,
                 "kwargs": dict(self.kwargs),

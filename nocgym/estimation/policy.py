@@ -220,6 +220,18 @@ class EstimatorController(Controller):
             o[dst] = obs[src]
         return self.controller.act(o.copy())
 
+    def set_latency(self, latency: str | float) -> bool:
+        """The runner's latency mode, for the controller (an asynchronous MPC charges its
+        compute time itself: True)."""
+        from nocgym.bench.policy import tell_latency
+
+        return tell_latency(self.controller, latency)
+
+    def stats(self) -> dict[str, Any]:
+        """The controller's own statistics (an MPC's solve times), if it keeps any."""
+        get = getattr(self.controller, "stats", None)
+        return dict(get()) if callable(get) else {}
+
 
 class FiducialCascade(EstimatorController):
     """The EKF feeding the hexrotor's cascaded reference controller (``HexrotorCascade``)."""
@@ -234,3 +246,32 @@ class FiducialCascade(EstimatorController):
         from nocgym.controllers.hexrotor import HexrotorCascade
 
         super().__init__(obs_layout, spec, action_scaling, HexrotorCascade, config)
+
+
+class FiducialMPC(EstimatorController):
+    """The EKF feeding the hexrotor NMPC: ``MPCPolicy`` with its published hexrotor cost
+    (or ``options`` as for ``MPCPolicy``: ``cost``, ``method``, ``asynchronous``, ...)
+    flies on the estimate. ``FiducialMPC.from_env(env, **options)``; in a suite file,
+    ``kind = "class"``, ``target = "nocgym.estimation.policy:FiducialMPC"``.
+
+    The published hexrotor cost re-solves every 10 ms, its node spacing; the fiducial
+    hexrotor acts every 5 ms, so the default ``cost`` is the override ``{"solver":
+    {"resolve_every": 2}}`` (a ``cost`` of your own replaces it).
+    """
+
+    def __init__(
+        self,
+        obs_layout: ObsLayout,
+        spec: Any,
+        action_scaling: ActionScaling | None = None,
+        config: EKFConfig | None = None,
+        **options: Any,
+    ) -> None:
+        from nocgym.controllers.mpc.policy import MPCPolicy
+
+        options.setdefault("cost", {"solver": {"resolve_every": 2}})
+
+        def mpc(layout: ObsLayout, spec: Any, scaling: ActionScaling | None) -> MPCPolicy:
+            return MPCPolicy.from_spec(layout, spec, scaling, **options)
+
+        super().__init__(obs_layout, spec, action_scaling, mpc, config)
