@@ -28,7 +28,8 @@ masses and the ground's friction. The ``[hardware]`` table:
   only feedback. Behind a slow drive loop and a few milliseconds of delay (``harsh``:
   w_n 110 rad/s, 5 ms) the stiff embedded PD rings and the robot collapses; without it
   HyQ's trot holds in 8 of 10 ``harsh`` episodes (ANYmal's still falls, later). Off in
-  the published costs: under ``nominal`` it costs ANYmal's trot accuracy.
+  the published costs: under ``nominal`` it costs ANYmal's trot accuracy, and HyQ's
+  trot falls in 1 of 10 episodes (seed 0, which the published cost trots).
 - ``velocity_filter`` [s] low-passes the base velocity estimate before the solver and
   the feedback see it (0: the estimate as it is), against a noisy estimate.
 """
