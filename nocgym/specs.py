@@ -22,6 +22,14 @@ MOCAP_HEAD_BLOCKS: list[tuple] = [
     ("time", 1, "s", "", "time since the episode started"),
 ]
 
+# What a motion-capture controller reads behind a state estimator (the fiducial EKF):
+# the motion-capture head with the estimate's velocity. With that block the controllers'
+# MocapEstimator takes the estimate as it is instead of filtering it again.
+ESTIMATE_HEAD_BLOCKS: list[tuple] = [
+    *MOCAP_HEAD_BLOCKS,
+    ("velocity", 3, "m/s", "world", "estimated velocity of the body frame"),
+]
+
 
 # The first blocks of every camera-IMU env (the localization rig, the fiducial hexrotor).
 IMU_HEAD_BLOCKS: list[tuple] = [

@@ -59,3 +59,27 @@ def test_the_composition_takes_the_mpc_policy_as_well():
     assert info["outcome"]["failure"] in ("", "tracking_error")
     assert info["outcome"]["position_rms"] < 0.1
     assert policy.stats()["solves"] > 0  # the MPC's own statistics reach the record
+
+
+def test_behind_the_ekf_the_motion_capture_filter_takes_the_estimate_as_it_is():
+    """A 5 cm correction of the estimate is no velocity: filtered again as if it were a
+    1 mm motion-capture frame it was (and the MPC behind the EKF diverged on it)."""
+    from nocgym.controllers.hexrotor import MocapEstimator
+
+    env = gym.make("nocgym/Hexrotor-FiducialHover-v0")
+    policy = FiducialCascade.from_env(env)
+    view = policy.view_layout
+    assert policy.controller.estimator.estimated
+    obs = np.zeros(view.size)
+    obs[view["quat"].slice] = [1.0, 0.0, 0.0, 0.0]
+    obs[view["position"].slice] = [0.0, 0.0, 1.0]
+    estimators = policy.controller.estimator, MocapEstimator(view, policy.spec)
+    estimators[1].estimated = False  # the same frames, read as motion capture
+    for e in estimators:
+        e.start(obs)
+    obs[view["position"].slice] = [0.05, 0.0, 1.0]  # the estimate corrected by 5 cm
+    obs[view["velocity"].slice] = [0.01, 0.0, 0.0]
+    (p, v), (_, v_mocap) = (e.update(obs) for e in estimators)
+    np.testing.assert_allclose(p, [0.05, 0.0, 1.0])
+    np.testing.assert_allclose(v, [0.01, 0.0, 0.0])
+    assert v_mocap[0] > 0.3  # what the motion-capture filter made of the correction

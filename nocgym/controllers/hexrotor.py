@@ -91,6 +91,12 @@ class MocapEstimator:
       ``command``) runs at the time of the measurements and is predicted over the
       latency with the commands sent since;
     - a frame that repeats the previous one exactly was lost: only the predictions run.
+
+    A layout with a ``velocity`` block (``ESTIMATE_HEAD_BLOCKS``: a state estimator such
+    as the fiducial EKF in front) holds a current estimate: its position, attitude and
+    velocity are taken as they are. Filtered again as if they were 1 mm motion-capture
+    frames, a correction of the estimate by a few centimetres became a velocity of up to
+    1 m/s that the estimate did not have.
     """
 
     def __init__(
@@ -103,6 +109,7 @@ class MocapEstimator:
     ) -> None:
         self.model = m = spec
         self._slices = {b.name: b.slice for b in layout}
+        self.estimated = "velocity" in self._slices  # a state estimator's output
         self.k_att = attitude_correction
         self.dt = dt = m.control_dt
         self.g = np.array([0.0, 0.0, m.gravity])
@@ -128,6 +135,9 @@ class MocapEstimator:
     def update(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Current position and velocity estimates; updates the attitude estimate ``R``."""
         s, dt = self._slices, self.dt
+        if self.estimated:  # a current estimate: nothing to filter or to carry over latency
+            self.R = quat_to_matrix(obs[s["quat"]])
+            return np.array(obs[s["position"]], dtype=np.float64), np.array(obs[s["velocity"]])
         gyro = obs[s["gyro"]]
         self.R = self.R @ so3_exp(gyro * dt)
         self._history.append(self.R.copy())

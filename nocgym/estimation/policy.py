@@ -17,7 +17,7 @@ from nocgym.estimation.vision import VisionOnlyEstimator
 from nocgym.geometry import matrix_to_quat
 from nocgym.sim import ObsLayout
 from nocgym.sim.actions import ActionScaling
-from nocgym.specs import MOCAP_HEAD_BLOCKS, FiducialNominalModel
+from nocgym.specs import ESTIMATE_HEAD_BLOCKS, MOCAP_HEAD_BLOCKS, FiducialNominalModel
 from nocgym.tags import decode_detections
 
 NO_ESTIMATE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -173,11 +173,12 @@ class EstimatorController(Controller):
 
     ``EstimatorController.from_env(env, controller_factory)``:
     ``controller_factory(layout, spec, action_scaling)`` builds any policy with
-    ``reset()`` and ``act(obs)`` for the motion-capture layout (``mocap_layout``) of the
-    env (a controller class such as the cascade, ``MPCPolicy.from_spec``). Each step the
-    estimate becomes that layout's position, attitude and rate blocks; the task blocks
-    pass through. Until the filter has a workspace estimate the rotors hold the nominal
-    hover speed.
+    ``reset()`` and ``act(obs)`` for the motion-capture layout (``mocap_layout`` with
+    ``ESTIMATE_HEAD_BLOCKS``) of the env (a controller class such as the cascade,
+    ``MPCPolicy.from_spec``). Each step the estimate becomes that layout's position,
+    attitude, rate and velocity blocks (the velocity block tells the controllers'
+    ``MocapEstimator`` to take the estimate as it is); the task blocks pass through.
+    Until the filter has a workspace estimate the rotors hold the nominal hover speed.
     """
 
     def __init__(
@@ -189,7 +190,7 @@ class EstimatorController(Controller):
         config: EKFConfig | None = None,
     ) -> None:
         super().__init__(obs_layout, spec, action_scaling)
-        self.view_layout = lay = mocap_layout(obs_layout)
+        self.view_layout = lay = mocap_layout(obs_layout, ESTIMATE_HEAD_BLOCKS)
         self.ekf = make_ekf(spec, config)
         self.stream = ImuCameraStream(obs_layout, self.ekf)
         self.controller = controller_factory(lay, spec, action_scaling)
@@ -197,6 +198,7 @@ class EstimatorController(Controller):
         self._out = np.zeros(lay.size)
         self._pos, self._quat = lay["position"].slice, lay["quat"].slice
         self._gyro, self._time = lay["gyro"].slice, lay["time"].slice
+        self._vel = lay["velocity"].slice
         self._copy = [
             (lay[b.name].slice, own[b.name].slice) for b in own if b.name not in RIG_BLOCKS
         ]
@@ -216,6 +218,7 @@ class EstimatorController(Controller):
         o = self._out
         o[self._pos], o[self._quat] = est["position"], matrix_to_quat(est["rotation"])
         o[self._gyro], o[self._time] = est["angular_velocity"], obs[self._time_in]
+        o[self._vel] = est["velocity"]
         for dst, src in self._copy:
             o[dst] = obs[src]
         return self.controller.act(o.copy())
