@@ -83,7 +83,7 @@ def _hover(seeds: list[int]) -> dict:
             ("motion_capture", "nocgym/Hexrotor-Hover-v0", HexrotorCascade),
         ):
             env = gym.make(env_id, profile="nominal")
-            policy = make(env)
+            policy = make.from_env(env)
             obs, _ = env.reset(seed=seed)
             policy.reset()
             while True:
