@@ -215,6 +215,10 @@ def main(argv: list[str] | None = None) -> int:
     robots = args.robots.split(",")
     envs = [e for e in HEXROTOR + BALLBOT + QUADRUPED if _robot(e) in robots]
     if args.envs:
+        unknown = sorted(set(args.envs.split(",")) - set(envs))
+        if unknown:
+            p.error(f"--envs: not among the tasks of --robots {args.robots}: {', '.join(unknown)}"
+                    f" (they are {', '.join(envs)})")
         envs = [e for e in envs if e in args.envs.split(",")]
     cases = []
     for env_id in envs:

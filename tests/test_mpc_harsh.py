@@ -151,3 +151,12 @@ def test_the_disturbance_estimate_removes_a_payloads_height_offset():
     assert abs(held) < 0.3 * abs(sag)
     assert published.task.observer.d[2] < -1.0  # about -g * 0.15 / 1.15
     env.close()
+
+
+def test_the_harsh_benchmark_refuses_an_env_it_does_not_run(capsys):
+    from benchmarks.mpc_harsh import main
+
+    with pytest.raises(SystemExit):
+        main(["--robots", "anymal", "--envs", "nocgym/ANYmal-Stand-v0", "--out", "unused.json"])
+    err = capsys.readouterr().err
+    assert "nocgym/ANYmal-Stand-v0" in err and "nocgym/ANYmal-Trot-v0" in err
