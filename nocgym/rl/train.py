@@ -138,8 +138,10 @@ def vec_env(
     seed: int,
     frame_stack: int = 1,
     observer: str | None = None,
+    parts: int = 1,
 ) -> Any:
-    """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded."""
+    """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded;
+    with ``parts`` groups that can step in turn (``ShardedVecEnv``) over 2+ workers."""
     from functools import partial
 
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -148,7 +150,10 @@ def vec_env(
 
     fns = [partial(_monitored, env_id, profile, frame_stack, observer)] * n_envs
     workers = max(1, min(workers, n_envs))
-    venv = DummyVecEnv(fns) if workers == 1 else ShardedVecEnv(fns, workers, info_keys=INFO_KEYS)
+    if workers == 1:
+        venv = DummyVecEnv(fns)
+    else:
+        venv = ShardedVecEnv(fns, workers, parts=min(parts, n_envs), info_keys=INFO_KEYS)
     venv.seed(seed)
     return venv
 
@@ -351,13 +356,18 @@ def train(
 
     import stable_baselines3 as sb3
     import torch
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3 import SAC
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    torch.set_num_threads(1)  # small networks: threads cost more than they give
-    cls = {"ppo": PPO, "sac": SAC}[algo]
+    from nocgym.rl.pipelined import PipelinedPPO
+
+    torch.set_num_threads(1)  # small networks, and the cores are the env workers'
+    cls = {"ppo": PipelinedPPO, "sac": SAC}[algo]
+    # PPO's rollouts step two halves of the copies in turn; its updates use every core
+    pipelined = {"update_threads": min(workers, cores())} if algo == "ppo" else {}
     gamma = hp.algo_kwargs.get("gamma", 0.99)
-    base = vec_env(env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer)
+    parts = 2 if algo == "ppo" else 1
+    base = vec_env(env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer, parts)
     evaluated = [lambda: _monitored(env_id, profile, hp.frame_stack, hp.observer)]
     eval_env = VecNormalize(  # one copy per episode, stepped together in this process
         DummyVecEnv(evaluated * hp.eval_episodes),
@@ -390,6 +400,7 @@ def train(
                 verbose=0,
                 policy_kwargs=_policy_kwargs(hp),
                 tensorboard_log=str(tb) if tb else None,
+                **pipelined,
                 **hp.algo_kwargs,
             )
             state = {
