@@ -122,7 +122,8 @@ def summarize(episodes: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def plot(env_id: str, rows: list[dict[str, Any]], path: Path) -> Path:
-    """Two panels (delay, bandwidth) of success rate per policy with its interval."""
+    """Two panels (delay, bandwidth) of success rate per policy with its interval.
+    ``python -m benchmarks.robustness --replot`` draws them again from the results."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -133,8 +134,9 @@ def plot(env_id: str, rows: list[dict[str, Any]], path: Path) -> Path:
     plt.rcParams.update({"font.size": FONT})
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.2), sharey=True)
     units = {"delay": "actuator delay [ms]", "bandwidth": "actuator bandwidth [rad/s]"}
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
     for ax, sweep in zip(axes, ("delay", "bandwidth"), strict=True):
-        for policy in dict.fromkeys(r["policy"] for r in rows):
+        for k, policy in enumerate(policies):
             pts = [r for r in rows if r["policy"] == policy and r["sweep"] == sweep]
             if not pts:
                 continue
@@ -142,7 +144,16 @@ def plot(env_id: str, rows: list[dict[str, Any]], path: Path) -> Path:
             y = [r["success"]["value"] for r in pts]
             lo = [r["success"]["value"] - r["success"]["low"] for r in pts]
             hi = [r["success"]["high"] - r["success"]["value"] for r in pts]
-            ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=2, label=policy)
+            ax.errorbar(  # markers shrink and lines differ, so curves on top of each other show
+                x,
+                y,
+                yerr=[lo, hi],
+                marker="osD^v"[k % 5],
+                markersize=8 - 1.5 * (k % 4),
+                linestyle=("-", "--", ":", "-.")[k % 4],
+                capsize=2,
+                label=policy,
+            )
         if sweep == "bandwidth":
             ax.set_xscale("log")
             ax.invert_xaxis()  # worse hardware to the right, as for the delay
@@ -163,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="episodes at a time")
     parser.add_argument("--out", type=Path, default=None, help="results file")
     parser.add_argument("--figure", type=Path, default=None, help="figure file (PNG)")
+    parser.add_argument(
+        "--replot", action="store_true", help="only draw the figure again from the results file"
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.jobs < 1:
         parser.error("--seeds and --jobs must be >= 1")
@@ -172,6 +186,18 @@ def main(argv: list[str] | None = None) -> int:
 
     name = args.env.split("/")[-1]
     out = args.out or RESULTS / f"robustness-{name}.json"
+    if args.replot:
+        import json
+
+        if not out.is_file():
+            parser.error(f"--replot: {out} does not exist (run the sweep first)")
+        figure = plot(
+            args.env,
+            json.loads(out.read_text())["rows"],
+            args.figure or FIGURES / f"robustness-{name}.png",
+        )
+        print(f"wrote {figure}")
+        return 0
     specs = policy_specs(args.env)
     jobs = [
         (args.env, spec, sweep, value, seed)
@@ -205,8 +231,10 @@ def main(argv: list[str] | None = None) -> int:
     figure = plot(args.env, rows, args.figure or FIGURES / f"robustness-{name}.png")
     for r in rows:
         s = r["success"]
-        print(f"{r['policy']:>10} {r['sweep']:>9} {r['value']:>7g}: {s['value']:.0%} "
-              f"[{s['low']:.0%}, {s['high']:.0%}] {', '.join(r['failures'])}")
+        print(
+            f"{r['policy']:>10} {r['sweep']:>9} {r['value']:>7g}: {s['value']:.0%} "
+            f"[{s['low']:.0%}, {s['high']:.0%}] {', '.join(r['failures'])}"
+        )
     print(f"wrote {out} and {figure}")
     return 0
 
