@@ -153,6 +153,20 @@ def test_the_disturbance_estimate_removes_a_payloads_height_offset():
     env.close()
 
 
+def test_a_rotor_lag_faster_than_the_nodes_resolve_is_left_out_of_the_prediction():
+    # 2.5 ms rotors against 10 ms RK4 nodes: as lag states, the prediction diverged and
+    # every hover crashed; left out, the thrusts act at once and the hover holds.
+    fast = {"extends": "nominal", "actuator": {"tau_rise": 0.0025, "tau_fall": 0.0025}}
+    env = gym.make("nocgym/Hexrotor-Hover-v0", profile=fast)
+    policy = MPCPolicy(env)
+    assert not policy.task.lag and policy.task.model.nx == 12
+    assert abs(_mean_height_error(policy, env)) < 0.05
+    env.close()
+    nominal = gym.make("nocgym/Hexrotor-Hover-v0", profile="nominal")  # 25 ms: resolved
+    assert MPCPolicy(nominal).task.model.nx == 18
+    nominal.close()
+
+
 def test_the_harsh_benchmark_refuses_an_env_it_does_not_run(capsys):
     from benchmarks.mpc_harsh import main
 

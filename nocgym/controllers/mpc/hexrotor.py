@@ -21,6 +21,10 @@ from nocgym.geometry import matrix_to_euler, quat_to_euler, quat_yaw, wrap_angle
 from nocgym.sim.layout import ObsLayout
 from nocgym.specs import HexrotorNominalModel
 
+# The largest integration step / lag time constant at which the rotor states enter the
+# prediction, per integrator: inside the explicit integrators' stability limits.
+_RESOLVED_LAG = {"rk4": 2.5, "euler": 1.5}
+
 
 class HexrotorTask:
     """Firefly tasks: Hover, GoTo, Window and TwoWindow (thesis Paper I).
@@ -36,7 +40,9 @@ class HexrotorTask:
     six more states (``ActuatorLagModel``, a first-order thrust lag with the mean of the
     rise and fall constants), the estimator tracks them open loop from the commands at
     the physics rate (with both constants), and is fed those thrusts instead of the
-    commanded ones. With ``disturbance``
+    commanded ones. That is only where the integration step resolves the lag (at most
+    ``_RESOLVED_LAG`` times its constant): a faster lag is left out of the prediction,
+    whose explicit integrator its states would make diverge. With ``disturbance``
     an ``AccelerationObserver`` estimates a constant world-frame acceleration from the
     velocity prediction error, and the model adds it (``BiasedModelHexrotor``). With
     ``command_delay`` > 0 the start state is carried over that many seconds with the
@@ -70,9 +76,20 @@ class HexrotorTask:
         """The prediction model and the hardware compensation of the cost file's
         ``[hardware]`` table (none without it)."""
         hw, spec = config.get("hardware", {}), self.spec
-        self.lag = bool(hw.get("actuator_lag", False)) and spec.tau_rise > 0 and spec.tau_fall > 0
-        integrator = config.get("solver", {}).get("integrator", "")
-        if self.lag and integrator == "symplectic_euler":
+        solver = config.get("solver", {})
+        integrator = solver.get("integrator", "")
+        tau = 0.5 * (spec.tau_rise + spec.tau_fall)
+        step = float(solver.get("dt", spec.control_dt)) / int(solver.get("substeps", 1))
+        self.lag = (
+            bool(hw.get("actuator_lag", False))
+            and spec.tau_rise > 0
+            and spec.tau_fall > 0
+            # A lag much faster than the integration step is not resolved by the nodes,
+            # and its states would make the explicit integrator diverge (RK4 is stable for
+            # step / tau < 2.79, Euler for < 2): the thrusts then act at once.
+            and step / tau <= _RESOLVED_LAG.get(integrator, 0.0)
+        )
+        if bool(hw.get("actuator_lag", False)) and integrator == "symplectic_euler":
             raise ValueError(
                 "hardware.actuator_lag: the rotor states need solver.integrator 'rk4' or 'euler'"
             )
@@ -94,8 +111,8 @@ class HexrotorTask:
             # that iLQR converges on in two or three iterations, where switching between
             # the two constants took it to its iteration cap. The estimator's rotor
             # tracker keeps both.
-            tau = np.full(6, 0.5 * (spec.tau_rise + spec.tau_fall))
-            model = _nmpc.ActuatorLagModelHexrotor(model, tau, tau)
+            taus = np.full(6, tau)
+            model = _nmpc.ActuatorLagModelHexrotor(model, taus, taus)
         self.model = model
         self.rotors = (
             RotorLag(spec.tau_rise, spec.tau_fall, spec.physics_dt, spec.control_dt, spec.k_n)
