@@ -85,7 +85,7 @@ def test_the_shipped_suites_load_and_tags_expand_to_every_tagged_env():
     assert set(load_suite("leaderboard-quadruped-mpc").envs) == set(parts[0])
     # every env has its rows under harsh hardware, MPC included
     harsh = ("leaderboard", "leaderboard-mpc", "leaderboard-quadruped", "leaderboard-fiducial",
-             "leaderboard-quadruped-mpc")
+             "leaderboard-quadruped-mpc", "leaderboard-mpc-async")
     assert all("harsh" in load_suite(n).profiles for n in harsh)
     # the fiducial hover has its MPC row (behind the EKF), the localization task none
     rows = {(t.env_id, t.policy.name) for t in load_suite("leaderboard-fiducial").tasks()}
