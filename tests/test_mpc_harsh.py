@@ -167,6 +167,24 @@ def test_a_rotor_lag_faster_than_the_nodes_resolve_is_left_out_of_the_prediction
     nominal.close()
 
 
+def test_a_diverged_real_time_iteration_is_taken_again_from_the_initial_policy():
+    # Ballbot-GoTo, harsh, seed 0: GNMS's full step planned through 2 rad of tilt, then
+    # 220 rad; every backward sweep failed after it and the ballbot fell at 0.58 s.
+    env = gym.make("nocgym/Ballbot-GoTo-v0", profile="harsh")
+    policy = MPCPolicy(env, method="gnms")
+    obs, _ = env.reset(seed=0)
+    policy.reset()
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+    stats = policy.stats()
+    assert truncated and not terminated, info
+    assert stats["reinitializations"] >= 1 and stats["failures"] == 0
+    costs = [s.cost for s in policy.solves if s.ok]
+    assert max(b / a for a, b in zip(costs, costs[1:])) <= 10.0  # no diverged plan acted
+    env.close()
+
+
 def test_the_harsh_benchmark_refuses_an_env_it_does_not_run(capsys):
     from benchmarks.mpc_harsh import main
 

@@ -62,6 +62,9 @@ OBS_LIMIT = 1e6
 PLAN_TOLERANCE = 1e-3
 # s: a plan whose compute time ends this close after a control step is in effect at it
 TIME_EPSILON = 1e-9
+# A GNMS real-time iteration whose plan costs more than this many times the last one is
+# taken to have diverged (its full Gauss-Newton step has no line search to stop it).
+DIVERGED_COST_RATIO = 10.0
 
 
 class MPCPolicy:
@@ -224,6 +227,8 @@ class MPCPolicy:
         self.failures = 0
         self.fallbacks = 0
         self.rejected = 0
+        self.reinitializations = 0  # GNMS iterations taken again from the initial policy
+        self._rti_cost: float | None = None  # the cost of the last accepted GNMS plan
         self._restart = False  # the warm start is to be reset from the last valid plan
         self._seen = False  # a valid observation this episode
         self._last_valid: np.ndarray | None = None
@@ -417,10 +422,8 @@ class MPCPolicy:
                 if self.predict_lag <= 0 or self.solution is None
                 else self.ocp.predict(x, self.predict_lag)
             )
-            if fresh and self.Q_lqr is None:
-                self.ocp.set_policy(x0, plan.goal_input, np.zeros((self.task.model.nu, x0.size)))
-            elif fresh:
-                self.ocp.initialize_lqr(x0, plan.goal_input, self.Q_lqr, self.R)
+            if fresh:
+                self._initialize(x0, plan)
             elif restart:
                 if self.method == "gnms":
                     self.ocp.prepare()
@@ -432,7 +435,7 @@ class MPCPolicy:
                 self.ocp.shift(self.shift_nodes)
             elif stale:
                 self.ocp.prepare()
-            sol = self.ocp.rti(x0) if self.method == "gnms" else self.ocp.solve(x0)
+            sol = self._rti(x0, plan, fresh) if self.method == "gnms" else self.ocp.solve(x0)
         except (RuntimeError, ValueError) as e:
             sol = Solution(
                 np.empty(0),
@@ -469,6 +472,40 @@ class MPCPolicy:
                 delay=delay,
             )
         )
+
+    def _initialize(self, x0: np.ndarray, plan: Plan) -> None:
+        """The solver's start at a fresh plan: the LQR about the goal (Algorithm 2), or
+        the goal input held, from ``x0``."""
+        if self.Q_lqr is None:
+            self.ocp.set_policy(x0, plan.goal_input, np.zeros((self.task.model.nu, x0.size)))
+        else:
+            self.ocp.initialize_lqr(x0, plan.goal_input, self.Q_lqr, self.R)
+
+    def _rti(self, x0: np.ndarray, plan: Plan, fresh: bool) -> Solution:
+        """GNMS's real-time iteration from ``x0``, guarded against a diverged step. One
+        that fails, or whose plan costs more than ``DIVERGED_COST_RATIO`` times the last
+        accepted one, is taken again from the initial policy at ``x0`` (as at a fresh
+        plan); if that plan diverges too, the update fails and the last plan goes on
+        acting. A full Gauss-Newton step has no line search: on Ballbot-GoTo under
+        ``harsh`` one planned through 2 rad of tilt, the next through 220 rad, and every
+        backward sweep failed after it."""
+        sol = self.ocp.rti(x0)
+        if not fresh and not self._sane(sol):
+            self.reinitializations += 1
+            self._initialize(x0, plan)
+            sol = self.ocp.rti(x0)
+            if not self._sane(sol):
+                status = f"error: the real-time step diverged (cost {sol.info.get('cost'):.4g}"
+                status += f" against {self._rti_cost:.4g})" if self._rti_cost else ")"
+                sol.info.update(status=status, cost=np.nan)  # not ok: the last plan acts
+        if sol.ok:
+            self._rti_cost = float(sol.info["cost"])
+        return sol
+
+    def _sane(self, sol: Solution) -> bool:
+        """A solved plan whose cost is within ``DIVERGED_COST_RATIO`` of the last one."""
+        cost, last = float(sol.info.get("cost", np.nan)), self._rti_cost
+        return sol.ok and (last is None or cost <= DIVERGED_COST_RATIO * max(last, 0.0))
 
     def _apply_cost(self, plan: Plan) -> None:
         key = tuple(np.round(plan.goal, 9)) + tuple(np.round(plan.goal_input, 9))
@@ -513,6 +550,7 @@ class MPCPolicy:
             "failures": self.failures,
             "fallback_steps": self.fallbacks,
             "rejected_observations": self.rejected,
+            "reinitializations": self.reinitializations,
             "solve_time_median": pct(50),
             "solve_time_p95": pct(95),
             "solve_time_max": float(secs.max()) if secs.size else float("nan"),
