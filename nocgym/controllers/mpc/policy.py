@@ -6,7 +6,10 @@ warm starts from the previous solution shifted by the elapsed nodes (or from the
 about the current state), optionally predicts the state over the expected policy lag,
 and solves. At every control step it applies ``u = u_ff + K (x - x_ref)`` of the
 latest valid solution. A failed solve keeps the last valid law; without one, the LQR
-about the goal acts. It never returns NaN.
+about the goal acts. It never returns NaN. A GNMS real-time iteration that fails or
+diverges (its plan costing over ``DIVERGED_COST_RATIO`` times the last) is taken again
+from the initial policy at the current state before the update counts as failed
+(``reinitializations`` in ``stats()``).
 
 ``asynchronous=True`` is the thesis's architecture (Fig. 3.11) in simulated time: the
 solver runs beside the robot, a new plan takes effect only once its compute time has
