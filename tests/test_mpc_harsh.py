@@ -181,7 +181,8 @@ def test_a_diverged_real_time_iteration_is_taken_again_from_the_initial_policy()
     assert truncated and not terminated, info
     assert stats["reinitializations"] >= 1 and stats["failures"] == 0
     costs = [s.cost for s in policy.solves if s.ok]
-    assert max(b / a for a, b in zip(costs, costs[1:])) <= 10.0  # no diverged plan acted
+    rise = max(c / max(costs[:i]) for i, c in enumerate(costs) if i)
+    assert rise <= 10.0  # no plan costing over ten times the costliest before it acted
     env.close()
 
 

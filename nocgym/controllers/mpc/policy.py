@@ -7,9 +7,9 @@ about the current state), optionally predicts the state over the expected policy
 and solves. At every control step it applies ``u = u_ff + K (x - x_ref)`` of the
 latest valid solution. A failed solve keeps the last valid law; without one, the LQR
 about the goal acts. It never returns NaN. A GNMS real-time iteration that fails or
-diverges (its plan costing over ``DIVERGED_COST_RATIO`` times the last) is taken again
-from the initial policy at the current state before the update counts as failed
-(``reinitializations`` in ``stats()``).
+diverges (its plan costing over ``DIVERGED_COST_RATIO`` times the costliest since the
+last fresh plan) is taken again from the initial policy at the current state before the
+update counts as failed (``reinitializations`` in ``stats()``).
 
 ``asynchronous=True`` is the thesis's architecture (Fig. 3.11) in simulated time: the
 solver runs beside the robot, a new plan takes effect only once its compute time has
@@ -65,8 +65,9 @@ OBS_LIMIT = 1e6
 PLAN_TOLERANCE = 1e-3
 # s: a plan whose compute time ends this close after a control step is in effect at it
 TIME_EPSILON = 1e-9
-# A GNMS real-time iteration whose plan costs more than this many times the last one is
-# taken to have diverged (its full Gauss-Newton step has no line search to stop it).
+# A GNMS real-time iteration whose plan costs more than this many times the costliest
+# one since the last fresh plan is taken to have diverged (its full Gauss-Newton step has
+# no line search to stop it); the costliest, not the last: a settled plan costs ~0.
 DIVERGED_COST_RATIO = 10.0
 
 
@@ -231,7 +232,7 @@ class MPCPolicy:
         self.fallbacks = 0
         self.rejected = 0
         self.reinitializations = 0  # GNMS iterations taken again from the initial policy
-        self._rti_cost: float | None = None  # the cost of the last accepted GNMS plan
+        self._rti_cost: float | None = None  # the costliest GNMS plan since a fresh one
         self._restart = False  # the warm start is to be reset from the last valid plan
         self._seen = False  # a valid observation this episode
         self._last_valid: np.ndarray | None = None
@@ -486,29 +487,32 @@ class MPCPolicy:
 
     def _rti(self, x0: np.ndarray, plan: Plan, fresh: bool) -> Solution:
         """GNMS's real-time iteration from ``x0``, guarded against a diverged step. One
-        that fails, or whose plan costs more than ``DIVERGED_COST_RATIO`` times the last
-        accepted one, is taken again from the initial policy at ``x0`` (as at a fresh
-        plan); if that plan diverges too, the update fails and the last plan goes on
-        acting. A full Gauss-Newton step has no line search: on Ballbot-GoTo under
-        ``harsh`` one planned through 2 rad of tilt, the next through 220 rad, and every
-        backward sweep failed after it."""
+        that fails, or whose plan costs more than ``DIVERGED_COST_RATIO`` times the
+        costliest plan accepted since the last fresh one, is taken again from the
+        initial policy at ``x0`` (as at a fresh plan); if that one diverges too, the
+        update fails and the last plan goes on acting. A full Gauss-Newton step has no
+        line search: on Ballbot-GoTo under ``harsh`` one planned through 2 rad of tilt,
+        the next through 220 rad, and every backward sweep failed after it."""
+        scale = None if fresh else self._rti_cost
+
+        def diverged(sol: Solution) -> bool:
+            cost = float(sol.info.get("cost", np.nan))
+            return scale is not None and not cost <= DIVERGED_COST_RATIO * scale
+
         sol = self.ocp.rti(x0)
-        if not fresh and not self._sane(sol):
+        if not fresh and (not sol.ok or diverged(sol)):
             self.reinitializations += 1
             self._initialize(x0, plan)
             sol = self.ocp.rti(x0)
-            if not self._sane(sol):
-                status = f"error: the real-time step diverged (cost {sol.info.get('cost'):.4g}"
-                status += f" against {self._rti_cost:.4g})" if self._rti_cost else ")"
-                sol.info.update(status=status, cost=np.nan)  # not ok: the last plan acts
+            if sol.ok and diverged(sol):  # not ok: the last plan acts
+                cost = sol.info["cost"]
+                sol.info["status"] = (
+                    f"error: the real-time step diverged (cost {cost:.4g}, the costliest "
+                    f"plan since the last fresh one {scale:.4g})"
+                )
         if sol.ok:
-            self._rti_cost = float(sol.info["cost"])
+            self._rti_cost = max(scale or 0.0, float(sol.info["cost"]))
         return sol
-
-    def _sane(self, sol: Solution) -> bool:
-        """A solved plan whose cost is within ``DIVERGED_COST_RATIO`` of the last one."""
-        cost, last = float(sol.info.get("cost", np.nan)), self._rti_cost
-        return sol.ok and (last is None or cost <= DIVERGED_COST_RATIO * max(last, 0.0))
 
     def _apply_cost(self, plan: Plan) -> None:
         key = tuple(np.round(plan.goal, 9)) + tuple(np.round(plan.goal_input, 9))
