@@ -33,14 +33,40 @@ def test_hyperparameter_files_merge_defaults_env_tables_and_overrides():
         load_hyperparams("dqn", ENV)
     with pytest.raises(ValueError, match="max_minutes must be > 0"):
         load_hyperparams("ppo", ENV, {"max_minutes": float("nan")})
-    with pytest.raises(ValueError, match=r"observer must be one of \['heading', 'mocap'\], got"):
+    known = r"\['autopilot', 'heading', 'mocap'\]"
+    with pytest.raises(ValueError, match=rf"observer must be one of {known}, got"):
         load_hyperparams("ppo", ENV, {"observer": "ekf"})
     with pytest.raises(ValueError, match="checkpoint_freq must be >= 1"):
         load_hyperparams("ppo", ENV, {"checkpoint_freq": 0})
+    hover = load_hyperparams("ppo", ENV, {"reward_weights": {"position_weight": 3}})
+    assert hover.reward_weights == {"position_weight": 3.0}
+    with pytest.raises(ValueError, match="'duration' is not a reward weight"):
+        load_hyperparams("ppo", ENV, {"reward_weights": {"duration": 5.0}})
+    with pytest.raises(ValueError, match="does not take them"):
+        load_hyperparams("ppo", ENV, {"reward_weights": {"tilt_weight": 1.0}})
+    with pytest.raises(ValueError, match="position_weight must be a number >= 0"):
+        load_hyperparams("ppo", ENV, {"reward_weights": {"position_weight": -1}})
+    assert load_hyperparams("ppo", ENV, {"learning_rate": "lin_1e-3"}).algo_kwargs[
+        "learning_rate"
+    ] == "lin_1e-3"
+    with pytest.raises(ValueError, match="learning_rate must be a number > 0 or 'lin_<number>'"):
+        load_hyperparams("ppo", ENV, {"learning_rate": "cos_1e-3"})
     # the budget is not part of a run's identity; the algorithm's settings are
     a, b = load_hyperparams("ppo", ENV), load_hyperparams("ppo", ENV, {"timesteps": 9})
     assert a.identity() == b.identity()
     assert a.identity() != load_hyperparams("ppo", ENV, {"gamma": 0.9}).identity()
+
+
+def test_the_training_env_pays_the_reward_weights_it_is_given():
+    from nocgym.rl.train import make_env
+
+    paid = {}
+    for weight in (0.0, 1.0):
+        env = make_env(ENV, "nominal", reward_weights={"position_weight": weight})
+        env.reset(seed=0)
+        paid[weight] = env.step(np.zeros(env.action_space.shape, np.float32))[4]["reward_position"]
+        env.close()
+    assert paid[0.0] == 0.0 and paid[1.0] > 0.0
 
 
 @pytest.fixture(scope="module")
@@ -65,8 +91,10 @@ def test_a_short_run_spends_its_budget_evaluates_and_records_the_machine(trained
     policy = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
     assert policy.stat().st_size < 1_000_000
     assert policy.with_suffix(".vecnormalize.pkl").is_file()
-    assert meta["action_map"]["kind"] == "normalized" and meta["observer"] == "mocap"
-    assert meta["sb3_env_wrapper"] == "nocgym.rl.wrappers.Observed(observer='mocap')"
+    # Hover trains on the autopilot: four commands, in the units its action_map gives
+    assert meta["observer"] == "autopilot" and meta["action_shape"] == [4]
+    assert meta["action_map"]["kind"] == "normalized" and len(meta["action_map"]["low"]) == 4
+    assert meta["sb3_env_wrapper"] == "nocgym.rl.wrappers.Observed(observer='autopilot')"
     assert meta["obs_shape"] == [gym.make(ENV).observation_space.shape[0] + 21]
 
 
@@ -91,7 +119,7 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
     out, _ = trained
     zip_ = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
     observer = json.loads(zip_.with_suffix(".json").read_text())["observer"]
-    assert observer == "mocap"  # what Hover trains with: the sidecar's sb3_env_wrapper
+    assert observer == "autopilot"  # what Hover trains with: the sidecar's sb3_env_wrapper
     venv = DummyVecEnv([lambda: Observed(gym.make(ENV), observer)])
     venv = VecNormalize.load(str(zip_.with_suffix(".vecnormalize.pkl")), venv)
     venv.training, venv.norm_reward = False, False
@@ -101,15 +129,13 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
     venv.seed(3)
     obs = venv.reset()
     raw, _ = env.reset(seed=3)
-    for _ in range(20):
-        np.testing.assert_allclose(venv.get_original_obs()[0][: raw.size], raw, rtol=1e-6)
+    for _ in range(20):  # float32 rounding of the two loaders grows in the closed loop
+        np.testing.assert_allclose(venv.get_original_obs()[0][: raw.size], raw, 1e-4, 1e-6)
         sb3_action, _ = model.predict(obs, deterministic=True)
-        ours = artifact.predict(raw)
-        np.testing.assert_allclose(sb3_action[0], ours, rtol=1e-5, atol=1e-6)
-        # Both envs take the same command, so that their states stay equal and each step
-        # compares the two loaders on one observation.
-        obs, *_ = venv.step(ours[None])
+        ours = artifact.predict(raw)  # rotor speeds: the autopilot runs in the artifact
+        obs, *_ = venv.step(sb3_action)  # in SB3, the autopilot runs in the wrapper
         raw, *_ = env.step(ours)
+        np.testing.assert_allclose(venv.envs[0].unwrapped.applied, env.unwrapped.applied, 1e-4)
 
 
 def test_an_interrupted_run_resumes_from_its_checkpoint_and_a_finished_one_is_skipped(
@@ -147,6 +173,18 @@ def test_an_interrupted_run_resumes_from_its_checkpoint_and_a_finished_one_is_sk
     assert more["budget"]["timesteps_done"] >= 1024 and len(more["budget"]["sittings"]) == 3
     with pytest.raises(ValueError, match=r"other settings \(gamma differ\).*another --out"):
         train("ppo", ENV, overrides={**over, "gamma": 0.9}, out=tmp_path, workers=1)
+
+
+def test_a_linear_learning_rate_falls_to_zero_over_the_budget(tmp_path):
+    from stable_baselines3 import PPO
+
+    over = {**PPO_TINY, "learning_rate": "lin_1e-3"}  # two rollouts of 256 steps
+    train("ppo", ENV, overrides=over, out=tmp_path, workers=1, progress=False)
+    path = Run("ppo", ENV, overrides=over).paths(tmp_path)["run"] / "checkpoint/model.zip"
+    model = PPO.load(path, device="cpu")
+    assert model.lr_schedule(1.0) == pytest.approx(1e-3) and model.lr_schedule(0.5) == 5e-4
+    # the last update ran at the end of the budget: at a rate of 0
+    assert model.policy.optimizer.param_groups[0]["lr"] == 0.0
 
 
 def test_sac_checkpoints_its_replay_buffer_and_the_wall_clock_cap_stops_a_sitting(tmp_path):

@@ -333,7 +333,8 @@ def test_an_observer_policy_refuses_an_env_its_observer_cannot_read_and_unknown_
     with pytest.raises(ValueError, match="the mocap observer needs a motion-capture hexrotor"):
         load_artifact(path, gym.make("nocgym/Joint-v0"))
     _edit(path, lambda m: {**m, "observer": "lidar"})
-    with pytest.raises(ValueError, match="'observer' is 'lidar'; known: \\['heading', 'mocap'\\]"):
+    known = "\\['autopilot', 'heading', 'mocap'\\]"
+    with pytest.raises(ValueError, match=f"'observer' is 'lidar'; known: {known}"):
         load_artifact(path, gym.make(ENV))
 
 

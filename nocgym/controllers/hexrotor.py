@@ -16,7 +16,15 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from nocgym.controllers.base import Controller
-from nocgym.geometry import cross, quat_to_matrix, quat_yaw, so3_exp, so3_log, wrap_angle
+from nocgym.geometry import (
+    cross,
+    euler_to_matrix,
+    quat_to_matrix,
+    quat_yaw,
+    so3_exp,
+    so3_log,
+    wrap_angle,
+)
 from nocgym.sim.actions import ActionScaling
 from nocgym.sim.layout import ObsLayout
 from nocgym.specs import HexrotorNominalModel
@@ -219,17 +227,13 @@ class HexrotorCascade(Controller):
         self.model = m = spec
         layout = obs_layout
         self.kp, self.kd, self.ki = position_gains
-        wn, z = attitude_frequency, attitude_damping
-        self.k_r = np.array([wn * wn, wn * wn, yaw_frequency**2])
-        self.k_w = np.array([2 * z * wn, 2 * z * wn, 2 * yaw_frequency])
+        self.attitude = AttitudeLoop(m, attitude_frequency, attitude_damping, yaw_frequency)
         self.max_tilt, self.cruise_speed = max_tilt, cruise_speed
         self.roll_through, self.swing_time, self.lead = roll_through, swing_time, feedforward_lead
         self.estimator = MocapEstimator(
             layout, m, acceleration_noise, position_noise, attitude_correction
         )
         self.dt = m.control_dt
-        self.J = np.array(m.inertia)
-        self.f_max = m.k_n * m.speed_limits[1] ** 2
         self.g = np.array([0.0, 0.0, m.gravity])
         self._slices = {b.name: b.slice for b in layout}
         kind = task_of(layout)
@@ -328,20 +332,93 @@ class HexrotorCascade(Controller):
         y_d = cross(z_d, heading)
         y_d /= math.sqrt(float(y_d @ y_d))
         R_d = np.column_stack([cross(y_d, z_d), y_d, z_d])
+        f = self.attitude.thrusts(thrust, R_d, R, obs[s["gyro"]])
+        self.estimator.command(f)
+        return self.to_env(np.sqrt(f / m.k_n))
+
+
+class AttitudeLoop:
+    """The Firefly's attitude control: a collective thrust and an attitude to hold, to
+    rotor thrusts.
+
+    Moments ``M = J (-k_R e_R - k_w omega) + omega x J omega`` with the geometric attitude
+    error ``e_R = vee(R_d' R - R' R_d) / 2`` (its yaw part clipped to 0.5: the yaw
+    authority is small); rotor thrusts from the allocation pseudo-inverse, the yaw moment
+    scaled down first when a rotor would saturate.
+    """
+
+    def __init__(
+        self,
+        spec: HexrotorNominalModel,
+        attitude_frequency: float = 14.0,
+        attitude_damping: float = 0.8,
+        yaw_frequency: float = 3.0,
+    ) -> None:
+        wn, z = attitude_frequency, attitude_damping
+        self.k_r = np.array([wn * wn, wn * wn, yaw_frequency**2])
+        self.k_w = np.array([2 * z * wn, 2 * z * wn, 2 * yaw_frequency])
+        self.J = np.array(spec.inertia)
+        self.f_max = spec.k_n * spec.speed_limits[1] ** 2
+        self.pinv = spec.allocation_pinv
+
+    def thrusts(
+        self, thrust: float, R_d: np.ndarray, R: np.ndarray, gyro: np.ndarray
+    ) -> np.ndarray:
+        """Rotor thrusts [N] for ``thrust`` [N] and attitude ``R_d`` from attitude ``R``
+        and body rate ``gyro`` [rad/s]."""
         e = 0.5 * (R_d.T @ R - R.T @ R_d)
         e_r = np.array([e[2, 1], e[0, 2], e[1, 0]])
         e_r[2] = np.clip(e_r[2], -0.5, 0.5)  # yaw authority is small: ask for little
-        w = obs[s["gyro"]]
-        moments = self.J * (-self.k_r * e_r - self.k_w * w) + cross(w, self.J * w)
+        w, J = gyro, self.J
+        moments = J * (-self.k_r * e_r - self.k_w * w) + cross(w, J * w)
 
         # Thrust, roll and pitch first; the yaw moment takes what the rotors have left.
-        pinv = m.allocation_pinv
-        f0 = pinv[:, :3] @ np.array([thrust, moments[0], moments[1]])
-        fz = pinv[:, 3] * moments[2]
+        f0 = self.pinv[:, :3] @ np.array([thrust, moments[0], moments[1]])
+        fz = self.pinv[:, 3] * moments[2]
         room = np.where(fz > 0, self.f_max - f0, -f0)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(np.abs(fz) > 1e-12, room / fz, np.inf)
         scale = float(np.clip(ratio.min(initial=1.0), 0.0, 1.0))
-        f = np.clip(f0 + scale * fz, 0.0, self.f_max)
-        self.estimator.command(f)
-        return self.to_env(np.sqrt(f / m.k_n))
+        return np.clip(f0 + scale * fz, 0.0, self.f_max)
+
+
+class Autopilot:
+    """The Firefly's attitude interface: collective thrust, roll, pitch and yaw rate.
+
+    What the vehicle's onboard autopilot offers a high-level controller (AscTec's
+    roll-pitch-yaw-rate-thrust command): the command holds roll and pitch (Z-Y-X Euler
+    angles about the heading setpoint) and turns the heading setpoint at the commanded
+    rate, and ``AttitudeLoop`` turns it into rotor speeds at the control rate. The
+    attitude it holds is an estimate: the caller passes ``MocapEstimator``'s
+    latency-compensated attitude and the gyro, where a real autopilot would fuse its IMU.
+
+    ``scaling`` maps actions in ``[-1, 1]`` to commands: thrust in [0, 2 m g] N around
+    ``m g``, roll and pitch in ``+-max_tilt`` rad, yaw rate in ``+-max_yaw_rate`` rad/s,
+    each 0 at the nominal (hover) command.
+    """
+
+    COMMANDS = ("thrust", "roll", "pitch", "yaw_rate")
+
+    def __init__(
+        self, spec: HexrotorNominalModel, max_tilt: float = 0.6, max_yaw_rate: float = 2.0
+    ) -> None:
+        weight = spec.mass * spec.gravity
+        self.scaling = ActionScaling(
+            np.array([0.0, -max_tilt, -max_tilt, -max_yaw_rate]),
+            np.array([2 * weight, max_tilt, max_tilt, max_yaw_rate]),
+            np.array([weight, 0.0, 0.0, 0.0]),
+        )
+        self.loop = AttitudeLoop(spec)
+        self.dt, self.k_n = spec.control_dt, spec.k_n
+        self.yaw = 0.0
+
+    def start(self, yaw: float) -> None:
+        """A new episode: the heading setpoint starts at the current heading ``yaw``."""
+        self.yaw = float(yaw)
+
+    def rotor_speeds(self, action: np.ndarray, R: np.ndarray, gyro: np.ndarray) -> np.ndarray:
+        """Rotor speed commands [rad/s] for ``action`` (normalized) from attitude ``R``."""
+        thrust, roll, pitch, rate = self.scaling.to_physical(np.clip(action, -1.0, 1.0))
+        self.yaw = wrap_angle(self.yaw + rate * self.dt)
+        R_d = euler_to_matrix(roll, pitch, self.yaw)
+        return np.sqrt(self.loop.thrusts(max(thrust, 0.0), R_d, R, gyro) / self.k_n)

@@ -29,7 +29,10 @@ the file is loaded for, physical or normalized.
 
 A sidecar's ``observer`` (``nocgym.rl.wrappers.OBSERVERS``) names the onboard estimate the
 network saw after each observation in training; ``predict`` runs the same observer on
-the env the file is loaded for, from the episode's first observation (``reset``) on.
+the env the file is loaded for, from the episode's first observation (``reset``) on. An
+observer that flies the robot (``autopilot``) also takes the network's actions, its own
+commands in ``[-1, 1]`` (the sidecar's ``action_map`` says their units), and gives the
+env's.
 """
 
 from __future__ import annotations
@@ -234,6 +237,8 @@ def _check_env(meta: dict[str, Any], env: gym.Env, path: Path, observer: Any) ->
     if stack > 1:  # the policy's input is that many of the env's observations
         obs_shape = (math.prod(obs_shape) * stack,)
     act_shape = tuple(env.action_space.shape)
+    if hasattr(observer, "command"):  # the policy commands the observer's autopilot
+        act_shape = (observer.commands,)
     if tuple(meta["obs_shape"]) != obs_shape or tuple(meta["action_shape"]) != act_shape:
         raise ValueError(
             f"{path} was trained on {meta.get('env_id')} with observations {meta['obs_shape']} "
@@ -256,16 +261,21 @@ def env_action_map(env: gym.Env) -> dict[str, Any]:
     if unit_box(env.action_space):
         if scaling is None or not scaling.normalized:
             raise ValueError("an env with [-1, 1] actions needs its action_scaling")
-        return {
-            "kind": "normalized",
-            "low": scaling.low.tolist(),
-            "high": scaling.high.tolist(),
-            "nominal": scaling.nominal.tolist(),
-        }
+        return normalized_map(scaling)
     return {
         "kind": "rescale",
         "low": np.asarray(env.action_space.low, dtype=np.float64).tolist(),
         "high": np.asarray(env.action_space.high, dtype=np.float64).tolist(),
+    }
+
+
+def normalized_map(scaling: Any) -> dict[str, Any]:
+    """The ``action_map`` of actions normalized by ``scaling`` (an ``ActionScaling``)."""
+    return {
+        "kind": "normalized",
+        "low": scaling.low.tolist(),
+        "high": scaling.high.tolist(),
+        "nominal": scaling.nominal.tolist(),
     }
 
 
@@ -404,7 +414,8 @@ def load_artifact(path: str | Path, env: gym.Env, *, trust_pickle: bool = False)
         if norm:
             mean = np.asarray(norm["mean"], dtype=np.float32)
             std = np.sqrt(np.asarray(norm["var"], dtype=np.float32) + norm["epsilon"])
-        to_env = _to_env(meta.get("action_map"), env)
+        # an autopilot observer turns the network's commands into the env's actions
+        to_env = getattr(observer, "command", None) or _to_env(meta.get("action_map"), env)
         clip = float((norm or {}).get("clip", 10.0))
         stack = meta.get("frame_stack", 1)
         return PolicyArtifact(path, meta, digest, policy, mean, std, clip, to_env, stack, observer)

@@ -7,6 +7,7 @@ them, and the rl-zoo3 files beside them (``<algo>.yml``) are generated from them
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,8 +36,10 @@ OWN_KEYS = {
 # Keys that may be left out: ``max_minutes`` caps one sitting's wall-clock time (a run
 # stopped by it checkpoints and continues when the same command is given again);
 # ``observer`` names the onboard estimate appended to the observation
-# (``nocgym.rl.wrappers.OBSERVERS``).
-OPTIONAL_KEYS = {"max_minutes": float, "observer": str}
+# (``nocgym.rl.wrappers.OBSERVERS``); ``reward_weights`` sets the training env's reward
+# weights (its ``*_weight`` and ``*_penalty`` arguments): the policy learns that reward,
+# and is evaluated on the task's own reward and success criterion.
+OPTIONAL_KEYS = {"max_minutes": float, "observer": str, "reward_weights": dict}
 ALGO_KEYS = {
     "ppo": {
         "n_steps",
@@ -87,6 +90,7 @@ class Hyperparams:
     frame_stack: int
     max_minutes: float | None = None
     observer: str | None = None
+    reward_weights: dict[str, float] | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def policy_kwargs(self) -> dict[str, Any]:
@@ -183,4 +187,44 @@ def load_hyperparams(
                 f"{algo} {env_id}: observer must be one of {sorted(OBSERVERS)}, "
                 f"got {own['observer']!r}"
             )
+    if "reward_weights" in own:
+        own["reward_weights"] = _reward_weights(algo, env_id, own["reward_weights"])
+    if "learning_rate" in merged:
+        learning_rate(merged["learning_rate"], f"{algo} {env_id}: learning_rate")
     return Hyperparams(algo=algo, env_id=env_id, algo_kwargs=merged, **own)
+
+
+def learning_rate(value: Any, where: str = "learning_rate") -> Any:
+    """SB3's learning rate for a file's ``learning_rate``: a number, or ``"lin_<number>"``
+    (rl-zoo3's notation) for a rate that falls linearly from it to 0 over the budget."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    start = value[4:] if isinstance(value, str) and value.startswith("lin_") else value
+    try:
+        rate = float(start)
+    except (TypeError, ValueError):
+        rate = math.nan
+    if isinstance(start, bool) or not 0 < rate < math.inf:
+        raise ValueError(f"{where} must be a number > 0 or 'lin_<number>', got {value!r}")
+    return LinearSchedule(rate, 0.0, 1.0) if start is not value else rate
+
+
+def _reward_weights(algo: str, env_id: str, weights: dict[str, Any]) -> dict[str, float]:
+    """``weights`` checked: reward arguments only (the task and its success stay)."""
+    import gymnasium as gym
+
+    import nocgym  # noqa: F401  (registers the envs)
+
+    where = f"{algo} {env_id}: reward_weights"
+    out = {}
+    for key, value in weights.items():
+        if not key.endswith(("_weight", "_penalty")):
+            raise ValueError(f"{where}: {key!r} is not a reward weight (*_weight, *_penalty)")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
+            raise ValueError(f"{where}: {key} must be a number >= 0, got {value!r}")
+        out[key] = float(value)
+    try:
+        gym.make(env_id, **out).close()
+    except TypeError as e:
+        raise ValueError(f"{where}: {env_id} does not take them: {e}") from None
+    return out

@@ -51,7 +51,7 @@ import numpy as np
 
 from nocgym.io import write_json_atomic
 from nocgym.rl.artifact import save_artifact, sidecar_of, vecnormalize_of
-from nocgym.rl.hyperparams import Hyperparams, load_hyperparams
+from nocgym.rl.hyperparams import Hyperparams, learning_rate, load_hyperparams
 
 OUT = Path("out/train")
 LEADERBOARDS = Path("leaderboards")
@@ -107,15 +107,20 @@ class Run:
 
 # -- envs -----------------------------------------------------------------------------
 def make_env(
-    env_id: str, profile: str, frame_stack: int = 1, observer: str | None = None
+    env_id: str,
+    profile: str,
+    frame_stack: int = 1,
+    observer: str | None = None,
+    reward_weights: dict[str, float] | None = None,
 ) -> gym.Env:
-    """The training env: ``gym.make`` with the profile, the ``observer``'s estimate after
-    each observation (``nocgym.rl.wrappers.Observed``), in ``[-1, 1]`` actions, with the
-    last ``frame_stack`` observations in each one (``nocgym.rl.wrappers.History``)."""
+    """The training env: ``gym.make`` with the profile and ``reward_weights``, the
+    ``observer``'s estimate after each observation (``nocgym.rl.wrappers.Observed``), in
+    ``[-1, 1]`` actions, with the last ``frame_stack`` observations in each one
+    (``nocgym.rl.wrappers.History``)."""
     import nocgym  # noqa: F401  (registers the envs in a fresh process)
     from nocgym.rl.wrappers import History, Observed, UnitActions, unit_box
 
-    env = gym.make(env_id, profile=profile)
+    env = gym.make(env_id, profile=profile, **(reward_weights or {}))
     if observer is not None:  # inside UnitActions: the observer hears the env's own units
         env = Observed(env, observer)
     env = env if unit_box(env.action_space) else UnitActions(env)
@@ -123,11 +128,15 @@ def make_env(
 
 
 def _monitored(
-    env_id: str, profile: str, frame_stack: int = 1, observer: str | None = None
+    env_id: str,
+    profile: str,
+    frame_stack: int = 1,
+    observer: str | None = None,
+    reward_weights: dict[str, float] | None = None,
 ) -> gym.Env:
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(make_env(env_id, profile, frame_stack, observer))
+    return Monitor(make_env(env_id, profile, frame_stack, observer, reward_weights))
 
 
 def vec_env(
@@ -139,6 +148,7 @@ def vec_env(
     frame_stack: int = 1,
     observer: str | None = None,
     parts: int = 1,
+    reward_weights: dict[str, float] | None = None,
 ) -> Any:
     """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded;
     with ``parts`` groups that can step in turn (``ShardedVecEnv``) over 2+ workers."""
@@ -148,7 +158,7 @@ def vec_env(
 
     from nocgym.rl.vec import ShardedVecEnv
 
-    fns = [partial(_monitored, env_id, profile, frame_stack, observer)] * n_envs
+    fns = [partial(_monitored, env_id, profile, frame_stack, observer, reward_weights)] * n_envs
     workers = max(1, min(workers, n_envs))
     if workers == 1:
         venv = DummyVecEnv(fns)
@@ -274,6 +284,13 @@ def _policy_kwargs(hp: Hyperparams) -> dict[str, Any]:
     }
 
 
+def _schedules(hp: Hyperparams) -> dict[str, Any]:
+    """The file's scheduled settings as SB3 takes them (``lin_3e-4``: a linear decay)."""
+    if "learning_rate" not in hp.algo_kwargs:
+        return {}
+    return {"learning_rate": learning_rate(hp.algo_kwargs["learning_rate"])}
+
+
 def _evaluations(model: Any, venv: Any, eval_env: Any, seed: int, episodes: int) -> tuple:
     """Returns and successes of ``episodes`` deterministic episodes on the same seeds."""
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -367,7 +384,11 @@ def train(
     pipelined = {"update_threads": min(workers, cores())} if algo == "ppo" else {}
     gamma = hp.algo_kwargs.get("gamma", 0.99)
     parts = 2 if algo == "ppo" else 1
-    base = vec_env(env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer, parts)
+    base = vec_env(
+        env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer, parts,
+        hp.reward_weights,
+    )  # fmt: skip
+    # evaluated as the leaderboard scores it: the task's own reward
     evaluated = [lambda: _monitored(env_id, profile, hp.frame_stack, hp.observer)]
     eval_env = VecNormalize(  # one copy per episode, stepped together in this process
         DummyVecEnv(evaluated * hp.eval_episodes),
@@ -401,7 +422,7 @@ def train(
                 policy_kwargs=_policy_kwargs(hp),
                 tensorboard_log=str(tb) if tb else None,
                 **pipelined,
-                **hp.algo_kwargs,
+                **{**hp.algo_kwargs, **_schedules(hp)},
             )
             state = {
                 "run": {"algo": algo, "env_id": env_id, "profile": profile, "seed": seed},
@@ -516,11 +537,17 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
         "eval_seed": EVAL_SEED + run.seed,
     }
     write_json_atomic(paths["curve"], curve)
-    from nocgym.rl.artifact import env_action_map
+    from nocgym.rl.artifact import env_action_map, normalized_map
     from nocgym.rl.wrappers import unit_box
 
     raw = gym.make(run.env_id, profile=run.profile)
     action_map = env_action_map(raw)
+    if hp.observer is not None:  # an autopilot takes the policy's actions: its commands
+        from nocgym.rl.wrappers import make_observer
+
+        scaling = getattr(make_observer(hp.observer, raw), "action_scaling", None)
+        if scaling is not None:
+            action_map = normalized_map(scaling)
     wrapped = not unit_box(raw.action_space)
     raw.close()
     sittings = state["sittings"]
@@ -536,6 +563,7 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
         "policy_kwargs": hp.policy_kwargs(),
         "frame_stack": hp.frame_stack,
         "observer": hp.observer,
+        "reward_weights": hp.reward_weights,
         "hyperparams": hp.as_dict(),
         "budget": {
             "timesteps": hp.timesteps,

@@ -5,6 +5,8 @@ estimate appended to the observation (``Observed``, with an observer of ``OBSERV
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 
@@ -124,6 +126,7 @@ class MocapObserver:
             )
         layout, spec = u.obs_layout, u.nominal_model()
         self._make = lambda: MocapEstimator(layout, spec)
+        self._gyro_slice = layout["gyro"].slice
         sc = self._scaling = u.action_scaling
         self._unit = ActionScaling(sc.low, sc.high, sc.nominal, "normalized")
         self._k_n = spec.k_n
@@ -144,6 +147,43 @@ class MocapObserver:
         w = self._scaling.to_physical(action)
         self._estimator.command(self._k_n * w * w)
         self._last = self._unit.to_env(w)
+
+
+class AutopilotObserver(MocapObserver):
+    """The motion-capture estimate, and the vehicle's autopilot in place of its rotors.
+
+    The policy sees ``MocapObserver``'s features and commands what the Firefly's onboard
+    autopilot takes (``nocgym.controllers.hexrotor.Autopilot``): collective thrust, roll,
+    pitch and yaw rate, each in ``[-1, 1]`` around hover (``action_scaling``). The
+    autopilot holds that attitude with the cascade's attitude loop on the estimated
+    attitude and the gyro, and ``command`` returns the rotor speeds it sends, in the
+    env's units. Where white noise on six rotor speeds at 100 Hz tips the vehicle over
+    in about 2 s, exploration noise on an attitude command only moves it.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        from nocgym.controllers.hexrotor import Autopilot
+
+        super().__init__(env)
+        self.autopilot = Autopilot(env.unwrapped.nominal_model())
+        self.action_scaling = self.autopilot.scaling
+        self.commands = len(Autopilot.COMMANDS)
+
+    def start(self, obs: np.ndarray) -> np.ndarray:
+        features = super().start(obs)
+        self._gyro = np.asarray(obs[self._gyro_slice], dtype=np.float64)
+        R = self._estimator.R
+        self.autopilot.start(math.atan2(R[1, 0], R[0, 0]))
+        return features
+
+    def observe(self, obs: np.ndarray) -> np.ndarray:
+        self._gyro = np.asarray(obs[self._gyro_slice], dtype=np.float64)
+        return super().observe(obs)
+
+    def command(self, action: np.ndarray) -> np.ndarray:
+        """The env action (rotor speeds in its units) for an autopilot ``action``."""
+        w = self.autopilot.rotor_speeds(action, self._estimator.R, self._gyro)
+        return self._scaling.to_env(w).astype(np.float32)
 
 
 class HeadingObserver:
@@ -193,7 +233,7 @@ class HeadingObserver:
         """Nothing to hear: the features come from the observation alone."""
 
 
-OBSERVERS = {"mocap": MocapObserver, "heading": HeadingObserver}
+OBSERVERS = {"mocap": MocapObserver, "autopilot": AutopilotObserver, "heading": HeadingObserver}
 
 
 def make_observer(name: str, env: gym.Env) -> MocapObserver | HeadingObserver:
@@ -207,7 +247,9 @@ class Observed(gym.Wrapper):
 
     The baselines train with it where ``observer`` is set in their hyperparameters; a
     policy file's sidecar names the observer, and ``nocgym.rl.artifact`` runs it when
-    the policy acts. Actions reach the env unchanged (the observer only hears of them).
+    the policy acts. Actions reach the env unchanged (the observer only hears of them),
+    unless the observer flies the robot itself (``autopilot``): then the actions are its
+    commands, in ``[-1, 1]``, and it sends the env what they ask for.
     """
 
     def __init__(self, env: gym.Env, observer: str) -> None:
@@ -220,12 +262,17 @@ class Observed(gym.Wrapper):
         self.observation_space = gym.spaces.Box(
             np.concatenate([space.low, -inf]), np.concatenate([space.high, inf]), dtype=np.float32
         )
+        self._command = getattr(self.observer, "command", None)
+        if self._command is not None:
+            self.action_space = gym.spaces.Box(-1.0, 1.0, (self.observer.commands,), np.float32)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         return np.concatenate([obs, self.observer.start(obs)]), info
 
     def step(self, action):
+        if self._command is not None:
+            action = self._command(action)
         self.observer.sent(action)
         obs, reward, terminated, truncated, info = self.env.step(action)
         obs = np.concatenate([obs, self.observer.observe(obs)])

@@ -62,7 +62,7 @@ def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any
         "normalize": {"norm_obs": hp.norm_obs, "norm_reward": hp.norm_reward},
         "policy_kwargs": policy_kwargs,
         "env_wrapper": WRAPPER if len(wrappers) == 1 else wrappers,
-        "env_kwargs": {"profile": profile},
+        "env_kwargs": {"profile": profile, **(hp.reward_weights or {})},
         **hp.algo_kwargs,
     }
 

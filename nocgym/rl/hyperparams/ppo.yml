@@ -200,10 +200,10 @@ nocgym/Hexrotor-Hover-v0:
   normalize:
     norm_obs: true
     norm_reward: true
-  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.5)
+  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.0)
   env_wrapper:
   - nocgym.rl.wrappers.Observed:
-      observer: mocap
+      observer: autopilot
   - nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
