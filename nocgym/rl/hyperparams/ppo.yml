@@ -71,6 +71,8 @@ nocgym/Ballbot-Balance-v0:
   env_wrapper: nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
+    position_weight: 4.0
+    yaw_weight: 1.0
   n_steps: 64
   batch_size: 2048
   n_epochs: 5
