@@ -16,6 +16,12 @@ class Balance(GoalTask):
     Truncated after 20 s (``duration``, also the registered step limit). Success: no
     fall and within ``goal_radius`` (0.2 m) of the goal at the end, else
     ``failure="far_from_goal"``. The task error is ``tracking_rmse`` [m].
+
+    ## Learning
+    The shipped PPO policies train on this reward with ``position_weight=4`` and
+    ``yaw_weight=1`` (``reward_weights`` in ``nocgym/rl/hyperparams/ppo.toml``): at the
+    default weights they balanced but settled 0.2-0.8 m off, having turned away from
+    their heading, where the wheels no longer push along the error they observe.
     """
 
     name = "balance"
