@@ -45,8 +45,9 @@ def test_every_env_id_has_an_entry_with_only_keys_rl_zoo3_or_sb3_reads(algo):
             "norm_obs", "norm_reward"}
         kwargs = eval(entry["policy_kwargs"], {"nn": nn})  # as rl-zoo3 does
         assert set(kwargs) <= policy_keys
-        assert entry["env_kwargs"] == {"profile": "nominal"}
-        observer = load_hyperparams(algo, env_id).observer
+        hp = load_hyperparams(algo, env_id)  # the training reward's weights go to gym.make
+        assert entry["env_kwargs"] == {"profile": "nominal", **(hp.reward_weights or {})}
+        observer = hp.observer
         if observer is None:
             assert entry["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
         else:  # the observer's estimate first, as nocgym train wraps
