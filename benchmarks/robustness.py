@@ -132,7 +132,7 @@ def plot(env_id: str, rows: list[dict[str, Any]], path: Path) -> Path:
     from nocgym.bench.figures import FONT, _save
 
     plt.rcParams.update({"font.size": FONT})
-    fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.2), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(9.2, 3.2), sharey=True)
     units = {"delay": "actuator delay [ms]", "bandwidth": "actuator bandwidth [rad/s]"}
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     for ax, sweep in zip(axes, ("delay", "bandwidth"), strict=True):
@@ -161,7 +161,7 @@ def plot(env_id: str, rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_ylim(-0.05, 1.05)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("success rate")
-    axes[1].legend(loc="lower left")
+    axes[1].legend(loc="center left", bbox_to_anchor=(1.02, 0.5))  # off the curves
     fig.suptitle(f"{env_id}: nominal hardware with one actuator parameter swept")
     fig.tight_layout()
     return _save(fig, path)
