@@ -126,16 +126,22 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
     model = PPO.load(zip_, device="cpu")
     env = gym.make(ENV)
     artifact = load_artifact(zip_, env)
+    # In SB3 the wrapper's autopilot turns the network's commands into rotor speeds; it
+    # is called here, so that both envs can be stepped with the same rotor speeds.
+    wrapper = venv.envs[0]
+    autopilot, wrapper._command = wrapper._command, None
     venv.seed(3)
     obs = venv.reset()
     raw, _ = env.reset(seed=3)
-    for _ in range(20):  # float32 rounding of the two loaders grows in the closed loop
-        np.testing.assert_allclose(venv.get_original_obs()[0][: raw.size], raw, 1e-4, 1e-6)
+    for _ in range(20):
+        np.testing.assert_allclose(venv.get_original_obs()[0][: raw.size], raw, rtol=1e-6)
         sb3_action, _ = model.predict(obs, deterministic=True)
         ours = artifact.predict(raw)  # rotor speeds: the autopilot runs in the artifact
-        obs, *_ = venv.step(sb3_action)  # in SB3, the autopilot runs in the wrapper
+        np.testing.assert_allclose(autopilot(sb3_action[0]), ours, rtol=1e-5, atol=1e-6)
+        # Both envs take the same command, so that their states stay equal and each step
+        # compares the two loaders on one observation.
+        obs, *_ = venv.step(ours[None])
         raw, *_ = env.step(ours)
-        np.testing.assert_allclose(venv.envs[0].unwrapped.applied, env.unwrapped.applied, 1e-4)
 
 
 def test_an_interrupted_run_resumes_from_its_checkpoint_and_a_finished_one_is_skipped(
