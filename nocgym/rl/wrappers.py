@@ -5,10 +5,10 @@ estimate appended to the observation (``Observed``, with an observer of ``OBSERV
 
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
+
+from nocgym.geometry import quat_yaw
 
 
 def unit_box(space: gym.Space) -> bool:
@@ -126,7 +126,7 @@ class MocapObserver:
             )
         layout, spec = u.obs_layout, u.nominal_model()
         self._make = lambda: MocapEstimator(layout, spec)
-        self._gyro_slice = layout["gyro"].slice
+        self._gyro_slice, self._quat_slice = layout["gyro"].slice, layout["quat"].slice
         sc = self._scaling = u.action_scaling
         self._unit = ActionScaling(sc.low, sc.high, sc.nominal, "normalized")
         self._k_n = spec.k_n
@@ -172,8 +172,7 @@ class AutopilotObserver(MocapObserver):
     def start(self, obs: np.ndarray) -> np.ndarray:
         features = super().start(obs)
         self._gyro = np.asarray(obs[self._gyro_slice], dtype=np.float64)
-        R = self._estimator.R
-        self.autopilot.start(math.atan2(R[1, 0], R[0, 0]))
+        self.autopilot.start(quat_yaw(obs[self._quat_slice]))
         return features
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
