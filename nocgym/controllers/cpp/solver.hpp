@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -11,10 +12,17 @@
 
 #include "model.hpp"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace nocgym {
 
 enum class Integrator { Euler, RK4, SymplecticEuler, Discrete };
 
+// Seconds per phase. With threads > 1 the backward sweep overlaps the sensitivities: then
+// `backward` is the time the sweeping thread spent sweeping and `sensitivities` the rest of
+// the joint pass, so that the two still add up to its wall time.
 struct Timing {
   double rollout = 0, sensitivities = 0, backward = 0, line_search = 0, feedback = 0;
 };
@@ -345,12 +353,7 @@ class Solver {
     }
     for (int it = 0; it < max_iterations; ++it) {
       info.iterations = it + 1;
-      t0 = now();
-      linearize(false);
-      info.time.sensitivities += since(t0);
-      t0 = now();
-      if (!backward(false)) return fail("the backward sweep failed (cost not convex)");
-      info.time.backward += since(t0);
+      if (!linearize_and_sweep(false)) return fail("the backward sweep failed (cost not convex)");
       info.feedforward_increment = max_abs(l_new);
       if (info.feedforward_increment < tolerance) {
         // Converged: the step would not change the plan; keep the new gains and skip
@@ -372,15 +375,7 @@ class Solver {
   }
 
   // GNMS preparation phase: sensitivities and defects at (xs, us), backward sweep.
-  bool prepare() {
-    auto t0 = now();
-    linearize(true);
-    info.time.sensitivities += since(t0);
-    t0 = now();
-    const bool ok = backward(true);
-    info.time.backward += since(t0);
-    return ok;
-  }
+  bool prepare() { return linearize_and_sweep(true); }
 
   // GNMS feedback phase: the full Gauss-Newton step from the measured x0 (alpha = 1).
   void feedback(const X& x0) {
@@ -725,23 +720,77 @@ class Solver {
 
   // Linear model xs[k+1] + dx[k+1] = f(xs[k], us[k]) + A dx + B du (with defects for GNMS)
   // and the quadratic cost model along (xs, us).
-  void linearize(bool defects) {
+  void linearize_node(ModelData& md, int k, bool defects, X& xn) {
+    step(md, xs[k], us[k], xn, &A[k], &B[k]);
+    if (defects)
+      d[k] = xn - xs[k + 1];
+    else
+      d[k].setZero();
+    quadratize(k, xs[k], &us[k]);
+  }
+
+  // The linearization and the backward sweep on it, with their times. On one thread, one
+  // after the other. On more (the thesis's parallel sensitivities), they overlap: the
+  // threads take the nodes from the last one down, and thread 0 sweeps each node as soon
+  // as it is in, taking a node to linearize whenever the next one is not. Every node's
+  // numbers are computed as in the serial passes, so that the result does not depend on
+  // the schedule. False if the sweep failed.
+  bool linearize_and_sweep(bool defects) {
     while ((int)data.size() < threads) data.push_back(model->create_data());
-    // The nodes are independent here (the thesis's parallel sensitivities): thread t takes
-    // the t-th block of them, with data[t].
-#pragma omp parallel for num_threads(threads) schedule(static, 1) if (threads > 1)
-    for (int t = 0; t < threads; ++t) {
-      ModelData& md = *data[t];
-      X xn(nx);
-      for (int k = t * N / threads; k < (t + 1) * N / threads; ++k) {
-        step(md, xs[k], us[k], xn, &A[k], &B[k]);
-        if (defects) d[k] = xn - xs[k + 1];
-        quadratize(k, xs[k], &us[k]);
-      }
-    }
-    if (!defects)
-      for (auto& e : d) e.setZero();
+    auto t0 = now();
     quadratize(N, xs[N], nullptr);
+    Sweep sweep(*this, defects);
+    bool ok = true;
+#ifdef _OPENMP
+    if (threads > 1) {
+      std::unique_ptr<std::atomic<bool>[]> ready(new std::atomic<bool>[N]);
+      for (int k = 0; k < N; ++k) ready[k].store(false, std::memory_order_relaxed);
+      std::atomic<int> next{N - 1};
+      std::atomic<bool> stop{false};
+      double swept = 0;
+#pragma omp parallel num_threads(threads)
+      {
+        const int t = omp_get_thread_num();
+        X xn(nx);
+        auto take = [&]() {
+          const int k = next.fetch_sub(1, std::memory_order_relaxed);
+          if (k < 0) return false;
+          linearize_node(*data[t], k, defects, xn);
+          ready[k].store(true, std::memory_order_release);
+          return true;
+        };
+        if (t == 0) {
+          for (int k = N - 1; k >= 0;) {
+            if (ready[k].load(std::memory_order_acquire)) {
+              const auto ts = now();
+              const bool done = sweep.at(k--);
+              swept += since(ts);
+              if (!done) {
+                ok = false;
+                stop.store(true, std::memory_order_relaxed);
+                break;
+              }
+            } else {
+              take();  // or wait: another thread has node k in hand
+            }
+          }
+        } else {
+          while (!stop.load(std::memory_order_relaxed) && take()) {
+          }
+        }
+      }
+      info.time.backward += swept;
+      info.time.sensitivities += since(t0) - swept;
+      return ok;
+    }
+#endif
+    X xn(nx);
+    for (int k = 0; k < N; ++k) linearize_node(*data[0], k, defects, xn);
+    info.time.sensitivities += since(t0);
+    t0 = now();
+    for (int k = N - 1; k >= 0 && ok; --k) ok = sweep.at(k);
+    info.time.backward += since(t0);
+    return ok;
   }
 
   void quadratize(int k, const X& x, const U* u) {
@@ -776,41 +825,51 @@ class Solver {
     }
   }
 
-  // Riccati backward sweep of the LQ subproblem; with defects for multiple shooting.
-  bool backward(bool defects) {
-    MatA P = qxx[N], PA(nx, nx), Qxx(nx, nx);
-    X p = qx[N], pd(nx), Qx(nx);
-    MatB PB(nx, nu);
-    MatUU Quu(nu, nu), Hinv(nu, nu);
-    MatK Qux(nu, nx);
-    U Qu(nu);
-    for (int k = N - 1; k >= 0; --k) {
-      PA.noalias() = P * A[k];
-      PB.noalias() = P * B[k];
+  // Riccati backward sweep of the LQ subproblem, one node at a time from N - 1 down (after
+  // quadratize(N)); with defects for multiple shooting. Holds the value function.
+  struct Sweep {
+    Solver& s;
+    bool defects;
+    MatA P, PA, Qxx;
+    X p, pd, Qx;
+    MatB PB;
+    MatUU Quu, Hinv;
+    MatK Qux;
+    U Qu;
+    Sweep(Solver& solver, bool with_defects)
+        : s(solver), defects(with_defects), P(s.qxx[s.N]), PA(s.nx, s.nx), Qxx(s.nx, s.nx),
+          p(s.qx[s.N]), pd(s.nx), Qx(s.nx), PB(s.nx, s.nu), Quu(s.nu, s.nu), Hinv(s.nu, s.nu),
+          Qux(s.nu, s.nx), Qu(s.nu) {}
+    // False if node k's Quu is not positive definite.
+    bool at(int k) {
+      const MatA& A = s.A[k];
+      const MatB& B = s.B[k];
+      PA.noalias() = P * A;
+      PB.noalias() = P * B;
       pd = p;
-      if (defects) pd.noalias() += P * d[k];
-      Qxx = qxx[k];
-      Qxx.noalias() += A[k].transpose() * PA;
-      Quu = quu[k];
-      Quu.noalias() += B[k].transpose() * PB;
-      Qux.noalias() = B[k].transpose() * PA;
-      Qx = qx[k];
-      Qx.noalias() += A[k].transpose() * pd;
-      Qu = qu[k];
-      Qu.noalias() += B[k].transpose() * pd;
+      if (defects) pd.noalias() += P * s.d[k];
+      Qxx = s.qxx[k];
+      Qxx.noalias() += A.transpose() * PA;
+      Quu = s.quu[k];
+      Quu.noalias() += B.transpose() * PB;
+      Qux.noalias() = B.transpose() * PA;
+      Qx = s.qx[k];
+      Qx.noalias() += A.transpose() * pd;
+      Qu = s.qu[k];
+      Qu.noalias() += B.transpose() * pd;
       // The inverse of the small SPD Quu, then products: cheaper than triangular solves
       // with a 12-column right-hand side, which take Eigen's blocked path.
       if (!spd_inverse<NU>(Quu, Hinv)) return false;
-      K_new[k].noalias() = -Hinv * Qux;
-      l_new[k].noalias() = -Hinv * Qu;
+      s.K_new[k].noalias() = -Hinv * Qux;
+      s.l_new[k].noalias() = -Hinv * Qu;
       P = Qxx;
-      P.noalias() += Qux.transpose() * K_new[k];
+      P.noalias() += Qux.transpose() * s.K_new[k];
       P = 0.5 * (P + P.transpose()).eval();
       p = Qx;
-      p.noalias() += Qux.transpose() * l_new[k];
+      p.noalias() += Qux.transpose() * s.l_new[k];
+      return true;
     }
-    return true;
-  }
+  };
 
   // (xs, us) + alpha (dx, du) with dx from the linear model (GNMS forward pass).
   void apply_step(const X& x0, double alpha, std::vector<X>& xt, std::vector<U>& ut) {
