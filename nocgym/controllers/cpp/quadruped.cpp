@@ -79,12 +79,15 @@ double sigmoid(double z) { return 1 / (1 + std::exp(-z)); }
 // point Jacobian Jp (world axes), the derivative of its velocity in q, dpdot_dq, and the
 // joint's angular Jacobian (joint frame). Needs a kinematics pass that filled data.J,
 // oMi and ov.
+// Jl, dnu_dq and dnu_dv are 6 x nv work arrays.
 template <class JpOut, class DqOut>
 void foot_derivatives(const pin::Model& m, pin::Data& d, int j, const Vector3d& r,
                       const Matrix3d& R, const Vector3d& wl, JpOut&& Jp, DqOut&& dpdot_dq,
-                      Mat3X& J_angular) {
-  const int n = m.nv;
-  Mat6X Jl = Mat6X::Zero(6, n), dnu_dq = Mat6X::Zero(6, n), dnu_dv = Mat6X::Zero(6, n);
+                      Mat3X& J_angular, Mat6X& Jl, Mat6X& dnu_dq, Mat6X& dnu_dv) {
+  // Pinocchio writes only the columns of the joint's ancestors.
+  Jl.setZero();
+  dnu_dq.setZero();
+  dnu_dv.setZero();
   pin::getJointJacobian(m, d, j, pin::LOCAL, Jl);
   pin::getJointVelocityDerivatives(m, d, j, pin::LOCAL, dnu_dq, dnu_dv);
   const Matrix3d rx = skew(r);
@@ -102,12 +105,26 @@ struct QuadrupedModel::Impl {
 
 namespace {
 
+using Forces = std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>>;
+
+// Pinocchio's Data and the work arrays of one evaluation, sized once: the solvers call the
+// flow thousands of times per update, and a heap allocation costs about as much as a
+// joint's share of ABA.
 struct QuadrupedData : ModelData {
   pin::Data pin;
-  explicit QuadrupedData(const pin::Model& m) : pin(m) {}
+  VectorXd q, v, tau;
+  Forces fext;
+  Mat6X Jl, dnu_dq, dnu_dv;  // one foot's joint Jacobian and velocity derivatives
+  MatrixXd Jc, G, Minv, D;
+  Mat3X J_angular;
+  QuadrupedData(const pin::Model& m, int feet)
+      : pin(m), q(m.nq), v(m.nv), tau(VectorXd::Zero(m.nv)), fext(m.njoints),
+        Jl(6, m.nv), dnu_dq(6, m.nv), dnu_dv(6, m.nv), Jc(3 * feet, m.nv),
+        G(3 * feet, 2 * m.nv), Minv(m.nv, m.nv), D(m.nv, 2 * m.nv), J_angular(3, m.nv) {}
 };
 
-pin::Data& pin_data(ModelData& data) { return static_cast<QuadrupedData&>(data).pin; }
+QuadrupedData& quadruped_data(ModelData& data) { return static_cast<QuadrupedData&>(data); }
+pin::Data& pin_data(ModelData& data) { return quadruped_data(data).pin; }
 
 }  // namespace
 
@@ -162,7 +179,7 @@ QuadrupedModel::QuadrupedModel(const std::vector<JointSpec>& joints,
 QuadrupedModel::~QuadrupedModel() = default;
 
 std::unique_ptr<ModelData> QuadrupedModel::create_data() const {
-  return std::make_unique<QuadrupedData>(impl_->model);
+  return std::make_unique<QuadrupedData>(impl_->model, (int)feet_.size());
 }
 
 void QuadrupedModel::set_ground(const Vector3d& normal, const VectorXd& offsets) {
@@ -197,29 +214,29 @@ void QuadrupedModel::check(const X& x, const U& u) const {
                                 " entries and input " + std::to_string(nu()));
 }
 
+namespace {
+
+// Pinocchio's (q, v) of the state x into q (nv + 1) and v (nv); returns the base's angles.
+EulerZYX configure(const VectorXd& x, int nv, VectorXd& q, VectorXd& v) {
+  const EulerZYX e(x.segment<3>(3));
+  q.head<3>() = x.head<3>();
+  q.segment<4>(3) = Eigen::Quaterniond(e.R).coeffs();  // x, y, z, w
+  q.tail(nv - 6) = x.segment(6, nv - 6);
+  v = x.tail(nv);
+  return e;
+}
+
+}  // namespace
+
 std::pair<VectorXd, VectorXd> QuadrupedModel::configuration(const VectorXd& x) const {
   if (x.size() != nx())
     throw std::invalid_argument("quadruped: state must have " + std::to_string(nx()) +
                                 " entries");
-  const EulerZYX e(x.segment<3>(3));
-  VectorXd q(nv_ + 1);
-  q.head<3>() = x.head<3>();
-  q.segment<4>(3) = Eigen::Quaterniond(e.R).coeffs();  // x, y, z, w
-  q.tail(nv_ - 6) = x.segment(6, nv_ - 6);
-  return {q, x.tail(nv_)};
+  VectorXd q(nv_ + 1), v(nv_);
+  configure(x, nv_, q, v);
+  return {q, v};
 }
 
-namespace {
-
-// Per-foot kinematics at (q, v) after pinocchio's forward kinematics.
-struct Foot {
-  Vector3d p, pdot;  // world centre and its velocity
-  Matrix3d R;        // of the parent joint
-  Vector3d r;        // the centre in the parent joint's frame
-  int joint;
-};
-
-}  // namespace
 
 // Forces (world) of one foot: lambda = n k exp(-alpha_k h) - d sig(-alpha_d h) pdot.
 static Vector3d contact_force(const ContactSpec& c, const Vector3d& n, double h,
@@ -237,10 +254,13 @@ static Vector3d contact_force(const ContactSpec& c, const Vector3d& n, double h,
 void QuadrupedModel::flow(ModelData& data, const X& x, const U& u, X& xdot) const {
   check(x, u);
   const pin::Model& m = impl_->model;
-  pin::Data& d = pin_data(data);
-  const auto [q, v] = configuration(x);
+  QuadrupedData& w = quadruped_data(data);
+  pin::Data& d = w.pin;
+  const EulerZYX e = configure(x, nv_, w.q, w.v);
+  const VectorXd &q = w.q, &v = w.v;
   pin::forwardKinematics(m, d, q, v);
-  std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> fext(m.njoints, pin::Force::Zero());
+  Forces& fext = w.fext;
+  std::fill(fext.begin(), fext.end(), pin::Force::Zero());
   for (size_t i = 0; i < feet_.size(); ++i) {
     const auto& [j, r] = feet_[i];
     const pin::SE3& M = d.oMi[j];
@@ -252,10 +272,8 @@ void QuadrupedModel::flow(ModelData& data, const X& x, const U& u, X& xdot) cons
     const Vector3d f = M.rotation().transpose() * F;
     fext[j] += pin::Force(f, r.cross(f));
   }
-  VectorXd tau = VectorXd::Zero(nv_);
-  tau.tail(nv_ - 6) = u;
-  pin::aba(m, d, q, v, tau, fext, pin::Convention::LOCAL);
-  const EulerZYX e(x.segment<3>(3));
+  w.tau.tail(nv_ - 6) = u;  // the base's 6 rows stay 0
+  pin::aba(m, d, q, v, w.tau, fext, pin::Convention::LOCAL);
   xdot.resize(nx());
   xdot.head<3>() = e.R * v.head<3>();
   xdot.segment<3>(3) = e.Tinv() * v.segment<3>(3);
@@ -298,18 +316,23 @@ void QuadrupedModel::flow_jacobian(ModelData& data, const X& x, const U& u, X& x
   }
   check(x, u);
   const pin::Model& m = impl_->model;
-  pin::Data& d = pin_data(data);
+  QuadrupedData& w = quadruped_data(data);
+  pin::Data& d = w.pin;
   const int n = nv_, nf = (int)feet_.size();
-  const auto [q, v] = configuration(x);
+  const EulerZYX e = configure(x, n, w.q, w.v);
+  const VectorXd &q = w.q, &v = w.v;
   // Contact forces from the feet's positions and velocities.
   pin::forwardKinematics(m, d, q, v);
-  std::vector<pin::Force, Eigen::aligned_allocator<pin::Force>> fext(m.njoints, pin::Force::Zero());
+  Forces& fext = w.fext;
+  std::fill(fext.begin(), fext.end(), pin::Force::Zero());
   struct FootState {
     Matrix3d R;
     Vector3d wl, f, dF_dh;
     double sig;
   };
-  std::vector<FootState> fs(nf);
+  constexpr int kMaxFeet = 8;
+  if (nf > kMaxFeet) throw std::invalid_argument("quadruped: at most 8 feet");
+  FootState fs[kMaxFeet];
   for (int i = 0; i < nf; ++i) {
     const auto& [j, r] = feet_[i];
     const pin::SE3& M = d.oMi[j];
@@ -322,37 +345,37 @@ void QuadrupedModel::flow_jacobian(ModelData& data, const X& x, const U& u, X& x
     s.f = s.R.transpose() * F;
     fext[j] += pin::Force(s.f, r.cross(s.f));
   }
-  VectorXd tau = VectorXd::Zero(n);
-  tau.tail(n - 6) = u;
+  w.tau.tail(n - 6) = u;
   // Also fills data.J, data.oMi and data.ov, which the foot derivatives below read.
-  pin::computeABADerivatives(m, d, q, v, tau, fext);
+  pin::computeABADerivatives(m, d, q, v, w.tau, fext);
   // Contact terms: the generalized force is Jp' F (Jp the centre's point Jacobian, world
   // axes). Stacked over the feet, d(Jp' F) = Jc' G with G = [dF/dq, dF/dv], where
   // dF/dq = dF/dh n' Jp - d sig dpdot/dq and dF/dv = -d sig Jp. Pinocchio's derivative
   // holds f fixed in the joint frame, so the rotation of a world-fixed F adds R [f]x J_ang.
-  MatrixXd Jc(3 * nf, n), G(3 * nf, 2 * n);
-  Mat3X J_angular(3, n);
+  MatrixXd &Jc = w.Jc, &G = w.G;
+  Mat3X& J_angular = w.J_angular;
   for (int i = 0; i < nf; ++i) {
     const auto& [j, r] = feet_[i];
     const FootState& s = fs[i];
     auto Jp = Jc.middleRows(3 * i, 3);
     auto Gq = G.block(3 * i, 0, 3, n);
-    foot_derivatives(m, d, j, r, s.R, s.wl, Jp, Gq, J_angular);  // Gq: dpdot/dq for now
+    foot_derivatives(m, d, j, r, s.R, s.wl, Jp, Gq, J_angular, w.Jl, w.dnu_dq,
+                     w.dnu_dv);  // Gq: dpdot/dq for now
     Gq *= -contact_.damping * s.sig;
     Gq.noalias() += s.dF_dh * (normal_.transpose() * Jp);
     Gq.noalias() += s.R * skew(s.f) * J_angular;
     G.block(3 * i, n, 3, n) = -contact_.damping * s.sig * Jp;
   }
   // Pinocchio fills the upper triangle of M^-1.
-  MatrixXd Minv = d.Minv.triangularView<Eigen::Upper>();
+  MatrixXd& Minv = w.Minv;
+  Minv = d.Minv.triangularView<Eigen::Upper>();
   Minv.triangularView<Eigen::StrictlyLower>() = Minv.transpose();
-  MatrixXd D(n, 2 * n);  // d(ddq)/d(tangent q, v)
+  MatrixXd& D = w.D;  // d(ddq)/d(tangent q, v)
   D.leftCols(n) = d.ddq_dq;
   D.rightCols(n) = d.ddq_dv;
   D.noalias() += (Minv * Jc.transpose()) * G;
   // State rows. Tangent-space perturbations of pinocchio's q from the state's: the
   // translation is local (R' dp), the rotation local (T de), the joints as they are.
-  const EulerZYX e(x.segment<3>(3));
   A.setZero(nx(), nx());
   B.setZero(nx(), nu());
   A.block<3, 3>(0, 3) = e.dR_v(v.head<3>());
@@ -407,7 +430,8 @@ MatrixXd QuadrupedModel::contact_forces(ModelData& data, const VectorXd& x,
     F.row(i) = contact_force(contact_, normal_, h, pdot, &dF_dh, &sig).transpose();
     if (!dF_dx) continue;
     Mat3X Jp(3, n), dpdot_dq(3, n), J_angular(3, n);
-    foot_derivatives(m, d, j, r, R, wl, Jp, dpdot_dq, J_angular);
+    Mat6X Jl(6, n), dnu_dq(6, n), dnu_dv(6, n);
+    foot_derivatives(m, d, j, r, R, wl, Jp, dpdot_dq, J_angular, Jl, dnu_dq, dnu_dv);
     const Mat3X dq = dF_dh * (normal_.transpose() * Jp) - contact_.damping * sig * dpdot_dq;
     auto rows = dF_dx->middleRows(3 * i, 3);
     rows.leftCols<3>() = dq.leftCols<3>() * e.R.transpose();
