@@ -14,7 +14,10 @@ the update time as a user gets it, the whole ``act`` call from observation to ac
 (for GNMS including the preparation of the next update that follows the action), Python
 included, with its median and p95; the rate from it; the compiled solver's part; and
 the split of the solver time into rollout, sensitivities (linearization and cost
-quadratization), backward sweep and line search, as Fig. 3.8.
+quadratization), backward sweep and line search, as Fig. 3.8. On 2 threads the sweep
+overlaps the sensitivities (``backward`` is the sweeping thread's share of that pass).
+Each robot also gets one GNMS row at the thesis's GNMS discretization: 6 ms nodes (83),
+still in 1 ms steps.
 
 The peer: crocoddyl's FDDP on its ANYmal walking example with about 125 nodes and 2
 threads, one iteration, run in its own virtual environment (``crocoddyl_peer``); ours:
@@ -47,15 +50,32 @@ NODE_DT, SUBSTEPS, HORIZON = 0.004, 4, 0.5
 PHASES = ("rollout", "sensitivities", "backward", "line_search", "feedback")
 
 
-def settings(robot: str, method: str, linearization: str, substeps: int = SUBSTEPS) -> dict:
-    # Updates a whole number of nodes apart: HyQ every control step (4 ms), ANYmal
-    # every 8 control steps of 2.5 ms (5 nodes).
-    every = 1 if robot == "hyq" else 8
+# The thesis's GNMS ran at a coarser control discretization (6 ms, Paper IV, Fig. 3.34), with
+# the same 1 ms integration steps: measured beside the 4 ms rows.
+GNMS_COARSE_DT, GNMS_COARSE_SUBSTEPS = 0.006, 6
+
+
+def settings(
+    robot: str,
+    method: str,
+    linearization: str,
+    substeps: int = SUBSTEPS,
+    node_dt: float = NODE_DT,
+) -> dict:
+    # Updates a whole number of nodes apart: at 4 ms nodes HyQ every control step (4 ms)
+    # and ANYmal every 8 control steps of 2.5 ms (5 nodes); at 6 ms nodes, every 3 (2
+    # nodes) and 12 (5 nodes).
+    control_dt = 0.004 if robot == "hyq" else 0.0025
+    every = {("hyq", NODE_DT): 1, ("anymal", NODE_DT): 8}.get((robot, node_dt))
+    if every is None:
+        every = {"hyq": 3, "anymal": 12}[robot]
+    if abs(every * control_dt / node_dt - round(every * control_dt / node_dt)) > 1e-9:
+        raise ValueError(f"{robot}: {every} control steps are not whole nodes of {node_dt} s")
     return {
         "solver": {
             "method": method,
             "horizon": HORIZON,
-            "dt": NODE_DT,
+            "dt": node_dt,
             "substeps": substeps,
             "linearization": linearization,
             "resolve_every": every,
@@ -65,12 +85,19 @@ def settings(robot: str, method: str, linearization: str, substeps: int = SUBSTE
     }
 
 
-def measure(robot: str, method: str, linearization: str, seconds: float) -> dict:
+def measure(
+    robot: str,
+    method: str,
+    linearization: str,
+    seconds: float,
+    node_dt: float = NODE_DT,
+    substeps: int = SUBSTEPS,
+) -> dict:
     """Runs the policy ``seconds`` of trotting in place and times every update: the whole
     ``act`` call from the observation to the action (and, for GNMS, the preparation of
     the next update that follows it), Python included, and the compiled solver's part."""
     env = gym.make(ENVS[robot], action_mode="pd_ff", trot_command=(0, 0, 0), duration=seconds)
-    policy = MPCPolicy(env, cost=settings(robot, method, linearization))
+    policy = MPCPolicy(env, cost=settings(robot, method, linearization, substeps, node_dt))
     obs, _ = env.reset(seed=0)
     policy.reset()
     done, acts = False, []
@@ -92,7 +119,8 @@ def measure(robot: str, method: str, linearization: str, seconds: float) -> dict
         "method": method,
         "linearization": linearization,
         "nodes": policy.horizon,
-        "substeps": SUBSTEPS,
+        "node_dt_s": node_dt,
+        "substeps": substeps,
         "updates": len(solves),
         "policy_update_ms": _stats(acts),
         "rate_hz": round(1.0 / float(np.median(acts)), 1),
@@ -121,19 +149,24 @@ def main(quick: bool = False, peer: bool = True) -> bool:
     for robot in ENVS:
         for method in ("ilqr", "gnms"):
             for linearization in LINEARIZATIONS:
-                row = measure(robot, method, linearization, seconds)
-                rows.append(row)
-                print(
-                    f"{robot:<7} {method:<5} {linearization:<7} update "
-                    f"{row['policy_update_ms']['median']} ms median ({row['rate_hz']} Hz), "
-                    f"solver {row['solver_ms']['median']} ms, split {row['split_ms']}"
-                )
+                rows.append(measure(robot, method, linearization, seconds))
+        rows.append(
+            measure(robot, "gnms", "node", seconds, GNMS_COARSE_DT, GNMS_COARSE_SUBSTEPS)
+        )
+    for row in rows:
+        print(
+            f"{row['robot']:<7} {row['method']:<5} {row['linearization']:<7} "
+            f"{1e3 * row['node_dt_s']:g} ms nodes: update "
+            f"{row['policy_update_ms']['median']} ms median ({row['rate_hz']} Hz), "
+            f"solver {row['solver_ms']['median']} ms, split {row['split_ms']}"
+        )
     out = {
         "settings": {
             "horizon_s": HORIZON,
             "node_dt_s": NODE_DT,
             "substeps": SUBSTEPS,
             "linearizations": list(LINEARIZATIONS),
+            "gnms_coarse": {"node_dt_s": GNMS_COARSE_DT, "substeps": GNMS_COARSE_SUBSTEPS},
             "threads": 2,
             "iterations_per_update": 1,
             "problem": "the published trot cost, trotting in place in the env (nominal)",
@@ -147,7 +180,9 @@ def main(quick: bool = False, peer: bool = True) -> bool:
         start = time.perf_counter()
         croc = crocoddyl_one_iteration(nodes=125, threads=2, repeats=5 if quick else 20)
         ours = {
-            f"{r['method']}-{r['linearization']}": r for r in rows if r["robot"] == "anymal"
+            f"{r['method']}-{r['linearization']}": r
+            for r in rows
+            if r["robot"] == "anymal" and r["node_dt_s"] == NODE_DT
         }
         fddp = croc["one_iteration_stats_s"]["median"] * 1e3
         out["peer"] = {
