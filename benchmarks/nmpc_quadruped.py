@@ -150,9 +150,7 @@ def main(quick: bool = False, peer: bool = True) -> bool:
         for method in ("ilqr", "gnms"):
             for linearization in LINEARIZATIONS:
                 rows.append(measure(robot, method, linearization, seconds))
-        rows.append(
-            measure(robot, "gnms", "node", seconds, GNMS_COARSE_DT, GNMS_COARSE_SUBSTEPS)
-        )
+        rows.append(measure(robot, "gnms", "node", seconds, GNMS_COARSE_DT, GNMS_COARSE_SUBSTEPS))
     for row in rows:
         print(
             f"{row['robot']:<7} {row['method']:<5} {row['linearization']:<7} "
