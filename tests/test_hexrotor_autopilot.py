@@ -59,3 +59,24 @@ def test_the_policy_commands_four_values_and_the_env_gets_six_rotor_speeds():
     assert a.shape == (6,) and np.all(np.isfinite(a)) and np.all(np.abs(a) < 0.2)
     spec = env.unwrapped.nominal_model()  # the command 0 asks for the vehicle's weight
     assert env.observer.action_scaling.nominal[0] == pytest.approx(spec.mass * spec.gravity)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.2, -2.5])
+def test_the_target_features_are_in_the_heading_frame(yaw):
+    """The same start relative to the target and its heading gives the same features,
+    whichever way the target faces."""
+    env = Observed(gym.make(HOVER, profile="ideal"), "autopilot")
+    target = np.array([0.1, -0.2, 1.0])
+    offset = np.array([0.3, 0.1, -0.05])  # start - target, in the target's heading frame
+    c, s = np.cos(yaw), np.sin(yaw)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # heading -> world
+    start = target + turn @ offset
+    options = {"target_position": target, "target_yaw": yaw, "start_position": start}
+    obs, _ = env.reset(seed=0, options={**options, "start_yaw": yaw + 0.1})
+    error, velocity, sin_cos = obs[-8:-5], obs[-5:-2], obs[-2:]
+    # The vehicle faces 0.1 rad left of the target: its frame turns the offset by -0.1.
+    c, s = np.cos(0.1), np.sin(0.1)
+    expected = [-(c * offset[0] + s * offset[1]), -(-s * offset[0] + c * offset[1]), -offset[2]]
+    assert error == pytest.approx(expected, abs=2e-3)
+    assert velocity == pytest.approx(np.zeros(3), abs=1e-3)
+    assert sin_cos == pytest.approx([np.sin(-0.1), np.cos(-0.1)], abs=2e-3)

@@ -95,7 +95,8 @@ def test_a_short_run_spends_its_budget_evaluates_and_records_the_machine(trained
     assert meta["observer"] == "autopilot" and meta["action_shape"] == [4]
     assert meta["action_map"]["kind"] == "normalized" and len(meta["action_map"]["low"]) == 4
     assert meta["sb3_env_wrapper"] == "nocgym.rl.wrappers.Observed(observer='autopilot')"
-    assert meta["obs_shape"] == [gym.make(ENV).observation_space.shape[0] + 21]
+    # the estimate (15), the last rotor command (6) and the target in the heading frame (8)
+    assert meta["obs_shape"] == [gym.make(ENV).observation_space.shape[0] + 29]
 
 
 def test_the_policy_runs_in_a_bench_suite_with_its_hash_and_budget(trained, tmp_path):

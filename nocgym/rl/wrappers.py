@@ -5,6 +5,8 @@ estimate appended to the observation (``Observed``, with an observer of ``OBSERV
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 
@@ -159,6 +161,14 @@ class AutopilotObserver(MocapObserver):
     attitude and the gyro, and ``command`` returns the rotor speeds it sends, in the
     env's units. Where white noise on six rotor speeds at 100 Hz tips the vehicle over
     in about 2 s, exploration noise on an attitude command only moves it.
+
+    Roll and pitch tilt the vehicle in its heading frame, so where the env has a target
+    pose (``target_position``, ``target_quat``: Hover) the observer adds it in that
+    frame: the estimated position error and velocity turned by minus the estimated yaw
+    (x, y; z as it is) and sin and cos of the yaw error, 8 features. On world-frame
+    errors a policy must learn a map that turns with the heading: one that had flown 2.4M
+    steps on them answered a 1 m/s drift with a 0.02 rad tilt and left the room within
+    5-7 s.
     """
 
     def __init__(self, env: gym.Env) -> None:
@@ -168,6 +178,11 @@ class AutopilotObserver(MocapObserver):
         self.autopilot = Autopilot(env.unwrapped.nominal_model())
         self.action_scaling = self.autopilot.scaling
         self.commands = len(Autopilot.COMMANDS)
+        layout = env.unwrapped.obs_layout
+        self._target = None
+        if {"target_position", "target_quat"} <= {b.name for b in layout}:
+            self._target = layout["target_position"].slice, layout["target_quat"].slice
+            self.size += 8
 
     def start(self, obs: np.ndarray) -> np.ndarray:
         features = super().start(obs)
@@ -177,7 +192,23 @@ class AutopilotObserver(MocapObserver):
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
         self._gyro = np.asarray(obs[self._gyro_slice], dtype=np.float64)
-        return super().observe(obs)
+        features = super().observe(obs)
+        if self._target is None:
+            return features
+        R = self._estimator.R
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        c, n = math.cos(yaw), math.sin(yaw)
+        turn = np.array([[c, n, 0.0], [-n, c, 0.0], [0.0, 0.0, 1.0]])  # world -> heading
+        position, quat = (np.asarray(obs[i], dtype=np.float64) for i in self._target)
+        error = quat_yaw(quat) - yaw
+        heading = np.concatenate(
+            [
+                turn @ (position - features[0:3]),
+                turn @ features[3:6],
+                [math.sin(error), math.cos(error)],
+            ]
+        )
+        return np.concatenate([features, heading.astype(np.float32)])
 
     def command(self, action: np.ndarray) -> np.ndarray:
         """The env action (rotor speeds in its units) for an autopilot ``action``."""
