@@ -62,15 +62,15 @@ def settings(
     substeps: int = SUBSTEPS,
     node_dt: float = NODE_DT,
 ) -> dict:
-    # Updates a whole number of nodes apart: at 4 ms nodes HyQ every control step (4 ms)
-    # and ANYmal every 8 control steps of 2.5 ms (5 nodes); at 6 ms nodes, every 3 (2
-    # nodes) and 12 (5 nodes).
-    control_dt = 0.004 if robot == "hyq" else 0.0025
-    every = {("hyq", NODE_DT): 1, ("anymal", NODE_DT): 8}.get((robot, node_dt))
-    if every is None:
-        every = {"hyq": 3, "anymal": 12}[robot]
-    if abs(every * control_dt / node_dt - round(every * control_dt / node_dt)) > 1e-9:
-        raise ValueError(f"{robot}: {every} control steps are not whole nodes of {node_dt} s")
+    # Updates a whole number of nodes apart (MPCPolicy checks it): at 4 ms nodes HyQ every
+    # control step (4 ms) and ANYmal every 8 control steps of 2.5 ms (5 nodes); at 6 ms
+    # nodes, every 3 (2 nodes) and 12 (5 nodes).
+    every = {
+        ("hyq", NODE_DT): 1,
+        ("anymal", NODE_DT): 8,
+        ("hyq", GNMS_COARSE_DT): 3,
+        ("anymal", GNMS_COARSE_DT): 12,
+    }[(robot, node_dt)]
     return {
         "solver": {
             "method": method,
