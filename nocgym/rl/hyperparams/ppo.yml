@@ -209,11 +209,12 @@ nocgym/Hexrotor-Hover-v0:
   - nocgym.rl.wrappers.UnitActions
   env_kwargs:
     profile: nominal
+    position_weight: 4.0
   n_steps: 32
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
