@@ -22,7 +22,7 @@ PPO_TINY = {"timesteps": 512, "n_envs": 4, "n_steps": 64, "batch_size": 128,
 def test_hyperparameter_files_merge_defaults_env_tables_and_overrides():
     joint = load_hyperparams("ppo", "nocgym/Joint-v0")
     assert joint.algo_kwargs["gamma"] == 0.995 and joint.n_envs == 128
-    assert load_hyperparams("ppo", ENV).algo_kwargs["gamma"] == 0.99
+    assert load_hyperparams("ppo", "nocgym/Ballbot-Joystick-v0").algo_kwargs["gamma"] == 0.99
     assert load_hyperparams("sac", ENV).max_minutes is None
     assert load_hyperparams("sac", ENV, {"max_minutes": 2}).max_minutes == 2.0
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['n_step'\]"):
