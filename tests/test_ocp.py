@@ -295,8 +295,9 @@ def threaded_hexrotor(case):
 @pytest.mark.parametrize("case", ["plain", "bias", "lag"])
 @pytest.mark.parametrize("method", METHODS)
 def test_threads_give_the_same_solution_as_one(method, case):
-    """Each thread linearizes its block of nodes with its own model data: any number of
-    threads (3 splits 40 nodes unevenly) gives one thread's solution bit for bit."""
+    """The threads take nodes to linearize, each with its own model data, while one sweeps
+    each node as it comes in: any number of threads (3 share 40 nodes unevenly) gives one
+    thread's solution bit for bit."""
     model, u0, integrator, substeps = threaded_hexrotor(case)
     x0 = np.zeros(model.nx)
     if model.nx > 12:
