@@ -10,7 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from nocgym.geometry import quat_yaw
+from nocgym.geometry import matrix_to_euler, quat_yaw
 
 
 def unit_box(space: gym.Space) -> bool:
@@ -195,8 +195,7 @@ class AutopilotObserver(MocapObserver):
         features = super().observe(obs)
         if self._target is None:
             return features
-        R = self._estimator.R
-        yaw = math.atan2(R[1, 0], R[0, 0])
+        yaw = matrix_to_euler(self._estimator.R)[2]
         c, n = math.cos(yaw), math.sin(yaw)
         turn = np.array([[c, n, 0.0], [-n, c, 0.0], [0.0, 0.0, 1.0]])  # world -> heading
         position, quat = (np.asarray(obs[i], dtype=np.float64) for i in self._target)
