@@ -453,10 +453,10 @@ PYBIND11_MODULE(_nmpc, m) {
       .def(
           "contact_forces",
           [](const QuadrupedModel& self, const VectorXd& x, bool derivatives) -> py::object {
-            const auto data = self.create_data();
-            if (!derivatives) return py::cast(self.contact_forces(*data, x, nullptr));
+            ModelData& data = self.caller_data();
+            if (!derivatives) return py::cast(self.contact_forces(data, x, nullptr));
             MatrixXd dF;
-            MatrixXd F = self.contact_forces(*data, x, &dF);
+            MatrixXd F = self.contact_forces(data, x, &dF);
             return py::make_tuple(F, dF);
           },
           py::arg("x"), py::arg("derivatives") = false,
@@ -464,7 +464,7 @@ PYBIND11_MODULE(_nmpc, m) {
       .def(
           "foot_positions",
           [](const QuadrupedModel& self, const VectorXd& x) {
-            return self.foot_positions(*self.create_data(), x);
+            return self.foot_positions(self.caller_data(), x);
           },
           py::arg("x"))
       .def("configuration", &QuadrupedModel::configuration, py::arg("x"),

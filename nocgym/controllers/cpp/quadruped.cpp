@@ -182,6 +182,11 @@ std::unique_ptr<ModelData> QuadrupedModel::create_data() const {
   return std::make_unique<QuadrupedData>(impl_->model, (int)feet_.size());
 }
 
+ModelData& QuadrupedModel::caller_data() const {
+  if (!caller_data_) caller_data_ = create_data();
+  return *caller_data_;
+}
+
 void QuadrupedModel::set_ground(const Vector3d& normal, const VectorXd& offsets) {
   const double n = normal.norm();
   if (!(n > 0) || !normal.allFinite() || !offsets.allFinite())

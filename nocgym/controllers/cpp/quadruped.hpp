@@ -67,6 +67,10 @@ class QuadrupedModel : public Model<Dynamic, Dynamic> {
   MatrixXd foot_positions(ModelData& data, const VectorXd& x) const;
   // Pinocchio's (q, v): q with the quaternion (x, y, z, w) of the Z-Y-X angles.
   std::pair<VectorXd, VectorXd> configuration(const VectorXd& x) const;
+  // A data of the model's own, made once, for the calls from Python between solves (one
+  // caller at a time: they hold the GIL; the solvers use data of their own). Allocating
+  // a data costs more than the forward kinematics the controllers call every step.
+  ModelData& caller_data() const;
 
  private:
   struct Impl;
@@ -77,6 +81,7 @@ class QuadrupedModel : public Model<Dynamic, Dynamic> {
   ContactSpec contact_;
   Eigen::Vector3d normal_{0, 0, 1};
   VectorXd offsets_;
+  mutable std::unique_ptr<ModelData> caller_data_;
   void check(const X& x, const U& u) const;
 };
 
