@@ -140,17 +140,28 @@ class OptimalControlProblem:
         angles: Any = None,
     ) -> None:
         """Quadratic tracking: weights (matrices or diagonals) and references, each a
-        single vector or a trajectory ((N + 1, nx) states, (N, nu) inputs)."""
-        n, m, N = self.nx, self.nu, self.horizon
+        single vector or a trajectory ((N + 1, nx) states, (N, nu) inputs).
+        ``set_weights`` and ``set_reference`` set each half alone."""
+        self.set_weights(Q, R, H, angles)
+        self.set_reference(x_ref, u_ref)
+
+    def set_weights(self, Q: Any, R: Any, H: Any, angles: Any = None) -> None:
+        """The cost's weights (matrices or diagonals) and the state entries that are
+        angles (their errors wrap at +-pi)."""
+        n, m = self.nx, self.nu
         self.Q, self.R, self.H = _matrix(Q, n, "Q"), _matrix(R, m, "R"), _matrix(H, n, "H")
         self.solver.set_weights(self.Q, self.R, self.H)
-        xr = np.broadcast_to(np.asarray(x_ref, dtype=np.float64), (N + 1, n))
-        ur = np.broadcast_to(np.asarray(u_ref, dtype=np.float64), (N, m))
-        self.solver.set_reference(np.ascontiguousarray(xr), np.ascontiguousarray(ur))
         if angles is not None:
             mask = np.zeros(n)
             mask[list(angles)] = 1.0
             self.solver.set_angles(mask)
+
+    def set_reference(self, x_ref: Any, u_ref: Any) -> None:
+        """The references the weights track: a single vector or a trajectory each."""
+        n, m, N = self.nx, self.nu, self.horizon
+        xr = np.broadcast_to(np.asarray(x_ref, dtype=np.float64), (N + 1, n))
+        ur = np.broadcast_to(np.asarray(u_ref, dtype=np.float64), (N, m))
+        self.solver.set_reference(np.ascontiguousarray(xr), np.ascontiguousarray(ur))
 
     def set_waypoints(self, waypoints: list[Waypoint]) -> None:
         self.solver.set_waypoints(

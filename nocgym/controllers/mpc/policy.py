@@ -516,12 +516,15 @@ class MPCPolicy:
 
     def _apply_cost(self, plan: Plan) -> None:
         key = tuple(np.round(plan.goal, 9)) + tuple(np.round(plan.goal_input, 9))
-        if self.H_fixed is not None:
-            self._H = self.H_fixed
-        elif key != self._goal_key:  # terminal cost: the LQR at the goal (Paper I)
-            K, P = self.ocp.lqr(plan.goal, plan.goal_input, self.Q_lqr, self.R)
-            self._H, self._fallback_gain, self._goal_key = P, K, key
-        self.ocp.set_cost(self.Q, self.R, self._H, plan.x_ref, plan.u_ref, self.task.angles)
+        if key != self._goal_key:  # the weights change with the terminal cost only
+            if self.H_fixed is None:  # terminal cost: the LQR at the goal (Paper I)
+                K, self._H = self.ocp.lqr(plan.goal, plan.goal_input, self.Q_lqr, self.R)
+                self._fallback_gain = K
+            else:
+                self._H = self.H_fixed
+            self.ocp.set_weights(self.Q, self.R, self._H, self.task.angles)
+            self._goal_key = key
+        self.ocp.set_reference(plan.x_ref, plan.u_ref)
         self.ocp.set_waypoints(plan.waypoints)
 
     def _planned_state(self, t: float) -> np.ndarray | None:
@@ -588,8 +591,10 @@ def _same_plan(a: Plan, b: Plan) -> bool:
     prepares again, a whole linearization, for one that differs by more."""
 
     def close(u: Any, v: Any) -> bool:
+        if u is v:  # a task's constant arrays (nominal input, weights) are shared
+            return True
         u, v = np.asarray(u), np.asarray(v)
-        return u.shape == v.shape and bool(np.all(np.abs(u - v) <= PLAN_TOLERANCE))
+        return u.shape == v.shape and bool((np.abs(u - v) <= PLAN_TOLERANCE).all())
 
     return (
         close(a.x_ref, b.x_ref)
@@ -597,7 +602,7 @@ def _same_plan(a: Plan, b: Plan) -> bool:
         and close(a.goal, b.goal)
         and len(a.waypoints) == len(b.waypoints)
         and all(
-            close(w.time, v.time)
+            abs(w.time - v.time) <= PLAN_TOLERANCE
             and close(w.state, v.state)
             and close(w.weight, v.weight)
             and w.spread == v.spread

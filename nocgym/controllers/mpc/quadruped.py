@@ -107,6 +107,13 @@ class QuadrupedTask:
         self.torque_share = float(c["torque_share"])
         if self.kind in ("trot", "walk_to"):
             self.apex = self._apex_pose(float(c["swing_height"]))
+            # Each swing pair's waypoint: its legs' joints at the apex, weighted.
+            self._swing = []
+            for pair in PAIRS:
+                joints = np.concatenate([np.arange(6 + 3 * leg, 9 + 3 * leg) for leg in pair])
+                weight = np.zeros(2 * NQ)
+                weight[joints] = c["apex_weight"]
+                self._swing.append((joints, self.apex[joints - 6], weight))
 
     def _apex_pose(self, lift: float) -> np.ndarray:
         """Joint angles that lift each foot by ``lift`` (base frame) from the standing
@@ -292,18 +299,14 @@ class QuadrupedTask:
         else:
             phase = math.atan2(*self._own_clock(t, c))
         out = []
-        for pair, apex in zip(PAIRS, APEX_PHASE, strict=True):
+        period = 2 * math.pi / omega
+        for (joints, angles, weight), apex in zip(self._swing, APEX_PHASE, strict=True):
             lag = (apex - phase) % (2 * math.pi) / omega  # s until this pair's next apex
-            period = 2 * math.pi / omega
             for tw in (lag - period, lag, lag + period):
                 if -0.1 < tw < span + 0.1:
                     target = ref.copy()
-                    w = np.zeros(ref.size)
-                    for leg in pair:
-                        j = slice(6 + 3 * leg, 9 + 3 * leg)
-                        target[j] = self.apex[3 * leg : 3 * leg + 3]
-                        w[j] = c["apex_weight"]
-                    out.append(Waypoint(target, w, tw, c["apex_spread"]))
+                    target[joints] = angles
+                    out.append(Waypoint(target, weight, tw, c["apex_spread"]))
         return out
 
     def _own_clock(self, t: float, c: dict[str, Any]) -> tuple[float, float]:
