@@ -69,6 +69,23 @@ def test_the_training_env_pays_the_reward_weights_it_is_given():
     assert paid[0.0] == 0.0 and paid[1.0] > 0.0
 
 
+def test_a_training_env_that_holds_actions_steps_the_env_that_many_times_per_action():
+    from nocgym.rl.train import make_env
+
+    for bad in (0, True):
+        with pytest.raises(ValueError, match="action_repeat must be"):
+            load_hyperparams("ppo", ENV, {"action_repeat": bad})
+    assert load_hyperparams("ppo", ENV, {"action_repeat": 4}).identity()["action_repeat"] == 4
+    held, single = make_env(ENV, "nominal", action_repeat=4), make_env(ENV, "nominal")
+    held.reset(seed=0)
+    single.reset(seed=0)
+    action = np.zeros(held.action_space.shape, np.float32)
+    _, reward, *_, info = held.step(action)
+    rewards = [single.step(action)[1] for _ in range(4)]
+    assert info["time"] == pytest.approx(4 * held.unwrapped.dt)
+    assert reward == pytest.approx(sum(rewards))
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """A tiny PPO run on two worker processes, the train -> file -> bench path."""
@@ -94,7 +111,12 @@ def test_a_short_run_spends_its_budget_evaluates_and_records_the_machine(trained
     # Hover trains on the autopilot: four commands, in the units its action_map gives
     assert meta["observer"] == "autopilot" and meta["action_shape"] == [4]
     assert meta["action_map"]["kind"] == "normalized" and len(meta["action_map"]["low"]) == 4
-    assert meta["sb3_env_wrapper"] == "nocgym.rl.wrappers.Observed(observer='autopilot')"
+    # each command held 4 control steps (25 Hz): the budget counts commands, and steps
+    assert meta["sb3_env_wrapper"] == (
+        "nocgym.rl.wrappers.Observed(observer='autopilot'), then "
+        "nocgym.rl.wrappers.ActionRepeat(n=4)"
+    )
+    assert meta["action_repeat"] == 4 and b["control_steps"] == 4 * b["timesteps_done"]
     # the estimate (15), the last rotor command (6) and the target in the heading frame (8)
     assert meta["obs_shape"] == [gym.make(ENV).observation_space.shape[0] + 29]
 
@@ -110,7 +132,7 @@ def test_the_policy_runs_in_a_bench_suite_with_its_hash_and_budget(trained, tmp_
     (r,) = read_records(tmp_path / "r.jsonl")
     assert r["error"] is None and r["steps"] > 0
     assert len(r["policy"]["sha256"]) == 64 and r["policy"]["algo"] == "ppo"
-    assert r["policy"]["trained_steps"] == meta["budget"]["timesteps_done"]
+    assert r["policy"]["trained_steps"] == meta["budget"]["control_steps"]
 
 
 def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
@@ -119,8 +141,12 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
 
     out, _ = trained
     zip_ = out / "policies/ppo/nominal/seed0/Hexrotor-Hover-v0.zip"
-    observer = json.loads(zip_.with_suffix(".json").read_text())["observer"]
-    assert observer == "autopilot"  # what Hover trains with: the sidecar's sb3_env_wrapper
+    meta = json.loads(zip_.with_suffix(".json").read_text())
+    observer, repeat = meta["observer"], meta["action_repeat"]
+    assert (observer, repeat) == ("autopilot", 4)  # the sidecar's sb3_env_wrapper chain
+    # SB3's env is the chain without ActionRepeat: the loop below holds each command
+    # for `repeat` steps as that wrapper does, so that both envs can take the same rotor
+    # speeds at every control step.
     venv = DummyVecEnv([lambda: Observed(gym.make(ENV), observer)])
     venv = VecNormalize.load(str(zip_.with_suffix(".vecnormalize.pkl")), venv)
     venv.training, venv.norm_reward = False, False
@@ -134,11 +160,12 @@ def test_plain_sb3_with_the_vecnormalize_file_acts_as_the_artifact(trained):
     venv.seed(3)
     obs = venv.reset()
     raw, _ = env.reset(seed=3)
-    for _ in range(20):
+    for step in range(20):
         np.testing.assert_allclose(venv.get_original_obs()[0][: raw.size], raw, rtol=1e-6)
-        sb3_action, _ = model.predict(obs, deterministic=True)
+        if step % repeat == 0:  # a decision; the command is held in between
+            held, _ = model.predict(obs, deterministic=True)
         ours = artifact.predict(raw)  # rotor speeds: the autopilot runs in the artifact
-        np.testing.assert_allclose(autopilot(sb3_action[0]), ours, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(autopilot(held[0]), ours, rtol=1e-5, atol=1e-6)
         # Both envs take the same command, so that their states stay equal and each step
         # compares the two loaders on one observation.
         obs, *_ = venv.step(ours[None])

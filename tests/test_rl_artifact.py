@@ -360,3 +360,38 @@ def test_the_heading_observer_turns_the_ballbot_errors_into_its_heading_frame():
         obs, *_ = env.step(rng.uniform(-0.3, 0.3, 3).astype(np.float32))
     with pytest.raises(ValueError, match="the heading observer needs a ballbot env"):
         Observed(gym.make(ENV), "heading")
+
+
+def test_a_policy_that_holds_its_commands_flies_as_trained_and_a_bad_repeat_is_refused(tmp_path):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from nocgym.rl.artifact import normalized_map
+    from nocgym.rl.wrappers import ActionRepeat, Observed
+
+    def trained_env():  # what the network saw in training: a decision every 3 steps
+        return ActionRepeat(Observed(gym.make(ENV), "autopilot"), 3)
+
+    scaling = Observed(gym.make(ENV), "autopilot").observer.action_scaling
+    path, model = _write_policy(tmp_path, "held", DummyVecEnv([trained_env]),
+                                observer="autopilot", action_repeat=3,
+                                action_map=normalized_map(scaling))
+    env = gym.make(ENV)
+    artifact = load_artifact(path, env)
+    assert artifact.action_repeat == 3
+    trained, network = trained_env(), _network(path, model)
+    for episode in range(2):
+        artifact.reset()
+        obs, _ = env.reset(seed=episode)
+        seen, _ = trained.reset(seed=episode)
+        for _ in range(6):
+            want, rewards = network(seen), 0.0
+            for _ in range(3):  # the artifact asks the network once and holds its command
+                obs, reward, *_ = env.step(artifact.predict(obs))
+                rewards += reward
+            seen, reward, *_ = trained.step(want)
+            np.testing.assert_allclose(seen[: obs.size], obs, rtol=1e-5, atol=1e-6)
+            assert reward == pytest.approx(rewards, rel=1e-6)
+    for bad in (0, True, 101):
+        _edit(path, lambda m, bad=bad: {**m, "action_repeat": bad})
+        with pytest.raises(ValueError, match="'action_repeat' must be an integer in \\[1, 100\\]"):
+            load_artifact(path, gym.make(ENV))

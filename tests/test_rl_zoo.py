@@ -47,13 +47,14 @@ def test_every_env_id_has_an_entry_with_only_keys_rl_zoo3_or_sb3_reads(algo):
         assert set(kwargs) <= policy_keys
         hp = load_hyperparams(algo, env_id)  # the training reward's weights go to gym.make
         assert entry["env_kwargs"] == {"profile": "nominal", **(hp.reward_weights or {})}
-        observer = hp.observer
-        if observer is None:
+        observer, repeat = hp.observer, hp.action_repeat or 1
+        if observer is None and repeat == 1:
             assert entry["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
-        else:  # the observer's estimate first, as nocgym train wraps
+        else:  # the observer's estimate first, then the held actions, as nocgym train wraps
             assert entry["env_wrapper"] == [
-                {"nocgym.rl.wrappers.Observed": {"observer": observer}},
+                *([{"nocgym.rl.wrappers.Observed": {"observer": observer}}] if observer else []),
                 "nocgym.rl.wrappers.UnitActions",
+                *([{"nocgym.rl.wrappers.ActionRepeat": {"n": repeat}}] if repeat > 1 else []),
             ]
 
 
@@ -65,11 +66,17 @@ def test_rl_zoo3_builds_the_observed_env_that_nocgym_trains_on():
     env_id = "nocgym/Hexrotor-Hover-v0"
     entry = yaml.safe_load(zoo_file("ppo").read_text())[env_id]
     theirs = get_wrapper_class(entry)(gym.make(env_id))
-    ours = make_env(env_id, "nominal", observer=load_hyperparams("ppo", env_id).observer)
+    hp = load_hyperparams("ppo", env_id)
+    ours = make_env(env_id, "nominal", observer=hp.observer, action_repeat=hp.action_repeat)
+    assert hp.action_repeat > 1  # both hold each command that many control steps
     assert theirs.observation_space == ours.observation_space
     a, _ = theirs.reset(seed=1)
     b, _ = ours.reset(seed=1)
     np.testing.assert_array_equal(a, b)
+    command = np.full(theirs.action_space.shape, 0.1, np.float32)
+    (a, *_, info_a), (b, *_, info_b) = theirs.step(command), ours.step(command)
+    np.testing.assert_array_equal(a, b)
+    assert info_a["time"] == info_b["time"] == pytest.approx(hp.action_repeat * 0.01)
 
 
 def test_rl_zoo3_trains_a_nocgym_env_from_the_shipped_file_and_the_result_loads(tmp_path):

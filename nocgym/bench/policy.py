@@ -310,7 +310,8 @@ class PolicySpec:
                 "file": str(path),
                 "sha256": artifact.sha256,
                 "algo": artifact.meta.get("algo"),
-                "trained_steps": budget.get("timesteps_done"),
+                # env steps (a policy that holds its actions decides fewer times)
+                "trained_steps": budget.get("control_steps", budget.get("timesteps_done")),
                 "trained_seconds": budget.get("wall_seconds"),
             }
             if training_seed is not None:

@@ -32,7 +32,10 @@ network saw after each observation in training; ``predict`` runs the same observ
 the env the file is loaded for, from the episode's first observation (``reset``) on. An
 observer that flies the robot (``autopilot``) also takes the network's actions, its own
 commands in ``[-1, 1]`` (the sidecar's ``action_map`` says their units), and gives the
-env's.
+env's. A sidecar's ``action_repeat`` (default 1) is how many control steps each of the
+network's actions was held in training (``nocgym.rl.wrappers.ActionRepeat``): ``predict``
+asks the network every that many calls and holds its action in between, while the
+observer, and an autopilot flying the held command, still run at every call.
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ FORMATS = (1, 2)
 POLICY_KWARGS = {"net_arch": list, "activation": str, "log_std_init": float}
 OPTIONAL_POLICY_KWARGS = {"use_sde": bool}  # gSDE exploration: another shape of log_std
 MAX_FRAME_STACK = 64
+MAX_REPEAT = 100
 ACTIVATIONS = ("tanh", "relu", "elu")
 
 
@@ -88,23 +92,37 @@ class PolicyArtifact:
     to_env: Any  # network action in [-1, 1] -> the env's action
     frame_stack: int = 1  # the policy sees the last frame_stack observations
     observer: Any = None  # its estimate follows each observation (wrappers.OBSERVERS)
+    action_repeat: int = 1  # the network decides every action_repeat steps
 
     def __post_init__(self) -> None:
         self._history: ObservationHistory | None = None
         self._started = False
+        self._held: np.ndarray | None = None
+        self._age = 0
 
     def reset(self) -> None:
         """Forgets the episode (observation history, observer): call it when one starts."""
         self._history = None
         self._started = False
+        self._held, self._age = None, 0
 
     def predict(self, obs: np.ndarray) -> np.ndarray:
         """The action for ``obs``, the newest observation of the running episode."""
         x = np.asarray(obs, dtype=np.float32)
-        if self.observer is not None:
+        if self.observer is not None:  # at every step: the estimate runs at the control rate
             seen = self.observer.observe(obs) if self._started else self.observer.start(obs)
             x = np.concatenate([x, seen])
         self._started = True
+        if self._held is None or self._age >= self.action_repeat:
+            self._held, self._age = self._decide(x), 0
+        self._age += 1  # as trained (wrappers.ActionRepeat): the command is held
+        action = self.to_env(self._held)
+        if self.observer is not None:
+            self.observer.sent(action)
+        return action
+
+    def _decide(self, x: np.ndarray) -> np.ndarray:
+        """The network's action in [-1, 1] for the features ``x`` of this step."""
         if self.frame_stack > 1:
             if self._history is None:
                 self._history = ObservationHistory(self.frame_stack, x.size)
@@ -114,10 +132,7 @@ class PolicyArtifact:
         if self.obs_mean is not None:
             x = np.clip((x - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
         a, _ = self.policy.predict(x.astype(np.float32), deterministic=True)
-        action = self.to_env(np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0))
-        if self.observer is not None:
-            self.observer.sent(action)
-        return action
+        return np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0)
 
 
 # -- the sidecar ----------------------------------------------------------------------
@@ -178,6 +193,9 @@ def validate_sidecar(meta: Any, side: Path) -> dict[str, Any]:
         raise _fail(side, "frame_stack", f"must be an integer in [1, {MAX_FRAME_STACK}]")
     if obs_n % stack:
         raise _fail(side, "frame_stack", f"does not divide obs_shape {meta['obs_shape']}")
+    repeat = meta.get("action_repeat", 1)
+    if isinstance(repeat, bool) or not (isinstance(repeat, int) and 1 <= repeat <= MAX_REPEAT):
+        raise _fail(side, "action_repeat", f"must be an integer in [1, {MAX_REPEAT}]")
     from nocgym.rl.wrappers import OBSERVERS
 
     if meta.get("observer") is not None and meta["observer"] not in OBSERVERS:
@@ -417,8 +435,10 @@ def load_artifact(path: str | Path, env: gym.Env, *, trust_pickle: bool = False)
         # an autopilot observer turns the network's commands into the env's actions
         to_env = getattr(observer, "command", None) or _to_env(meta.get("action_map"), env)
         clip = float((norm or {}).get("clip", 10.0))
-        stack = meta.get("frame_stack", 1)
-        return PolicyArtifact(path, meta, digest, policy, mean, std, clip, to_env, stack, observer)
+        stack, repeat = meta.get("frame_stack", 1), meta.get("action_repeat", 1)
+        return PolicyArtifact(
+            path, meta, digest, policy, mean, std, clip, to_env, stack, observer, repeat
+        )
     if not trust_pickle:
         raise ValueError(
             f"{path} has no {side.name} sidecar, so loading it means unpickling it, which runs "

@@ -38,8 +38,15 @@ OWN_KEYS = {
 # ``observer`` names the onboard estimate appended to the observation
 # (``nocgym.rl.wrappers.OBSERVERS``); ``reward_weights`` sets the training env's reward
 # weights (its ``*_weight`` and ``*_penalty`` arguments): the policy learns that reward,
-# and is evaluated on the task's own reward and success criterion.
-OPTIONAL_KEYS = {"max_minutes": float, "observer": str, "reward_weights": dict}
+# and is evaluated on the task's own reward and success criterion; ``action_repeat``
+# holds each of the policy's actions for that many control steps (it decides at the
+# control rate over it; the budget then counts its decisions, of that many steps each).
+OPTIONAL_KEYS = {
+    "max_minutes": float,
+    "observer": str,
+    "reward_weights": dict,
+    "action_repeat": int,
+}
 ALGO_KEYS = {
     "ppo": {
         "n_steps",
@@ -91,6 +98,7 @@ class Hyperparams:
     max_minutes: float | None = None
     observer: str | None = None
     reward_weights: dict[str, float] | None = None
+    action_repeat: int | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def policy_kwargs(self) -> dict[str, Any]:
@@ -172,8 +180,8 @@ def load_hyperparams(
     if not all(isinstance(n, int) and n > 0 for n in own["net_arch"]):
         raise ValueError(f"{algo} {env_id}: net_arch must be a list of layer widths")
     positive = ("timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq")
-    for key in (*positive, "frame_stack"):
-        if own[key] < 1:
+    for key in (*positive, "frame_stack", "action_repeat"):
+        if own.get(key, 1) < 1:
             raise ValueError(f"{algo} {env_id}: {key} must be >= 1, got {own[key]}")
     if "max_minutes" in own and not 0 < own["max_minutes"] < float("inf"):
         raise ValueError(

@@ -112,18 +112,21 @@ def make_env(
     frame_stack: int = 1,
     observer: str | None = None,
     reward_weights: dict[str, float] | None = None,
+    action_repeat: int = 1,
 ) -> gym.Env:
     """The training env: ``gym.make`` with the profile and ``reward_weights``, the
     ``observer``'s estimate after each observation (``nocgym.rl.wrappers.Observed``), in
-    ``[-1, 1]`` actions, with the last ``frame_stack`` observations in each one
-    (``nocgym.rl.wrappers.History``)."""
+    ``[-1, 1]`` actions, each held ``action_repeat`` control steps
+    (``nocgym.rl.wrappers.ActionRepeat``), with the last ``frame_stack`` observations in
+    each one (``nocgym.rl.wrappers.History``)."""
     import nocgym  # noqa: F401  (registers the envs in a fresh process)
-    from nocgym.rl.wrappers import History, Observed, UnitActions, unit_box
+    from nocgym.rl.wrappers import ActionRepeat, History, Observed, UnitActions, unit_box
 
     env = gym.make(env_id, profile=profile, **(reward_weights or {}))
     if observer is not None:  # inside UnitActions: the observer hears the env's own units
         env = Observed(env, observer)
     env = env if unit_box(env.action_space) else UnitActions(env)
+    env = ActionRepeat(env, action_repeat) if action_repeat > 1 else env
     return History(env, frame_stack) if frame_stack > 1 else env
 
 
@@ -133,10 +136,11 @@ def _monitored(
     frame_stack: int = 1,
     observer: str | None = None,
     reward_weights: dict[str, float] | None = None,
+    action_repeat: int = 1,
 ) -> gym.Env:
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(make_env(env_id, profile, frame_stack, observer, reward_weights))
+    return Monitor(make_env(env_id, profile, frame_stack, observer, reward_weights, action_repeat))
 
 
 def vec_env(
@@ -149,6 +153,7 @@ def vec_env(
     observer: str | None = None,
     parts: int = 1,
     reward_weights: dict[str, float] | None = None,
+    action_repeat: int = 1,
 ) -> Any:
     """``n_envs`` monitored copies over ``workers`` processes (this one for 1), seeded;
     with ``parts`` groups that can step in turn (``ShardedVecEnv``) over 2+ workers."""
@@ -158,7 +163,10 @@ def vec_env(
 
     from nocgym.rl.vec import ShardedVecEnv
 
-    fns = [partial(_monitored, env_id, profile, frame_stack, observer, reward_weights)] * n_envs
+    make = partial(
+        _monitored, env_id, profile, frame_stack, observer, reward_weights, action_repeat
+    )
+    fns = [make] * n_envs
     workers = max(1, min(workers, n_envs))
     if workers == 1:
         venv = DummyVecEnv(fns)
@@ -384,12 +392,13 @@ def train(
     pipelined = {"update_threads": min(workers, cores())} if algo == "ppo" else {}
     gamma = hp.algo_kwargs.get("gamma", 0.99)
     parts = 2 if algo == "ppo" else 1
+    repeat = hp.action_repeat or 1
     base = vec_env(
         env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer, parts,
-        hp.reward_weights,
+        hp.reward_weights, repeat,
     )  # fmt: skip
     # evaluated as the leaderboard scores it: the task's own reward
-    evaluated = [lambda: _monitored(env_id, profile, hp.frame_stack, hp.observer)]
+    evaluated = [lambda: _monitored(env_id, profile, hp.frame_stack, hp.observer, None, repeat)]
     eval_env = VecNormalize(  # one copy per episode, stepped together in this process
         DummyVecEnv(evaluated * hp.eval_episodes),
         norm_obs=hp.norm_obs,
@@ -518,6 +527,8 @@ def _sb3_wrappers(hp: Hyperparams, unit_actions: bool) -> str | None:
     """The wrappers plain SB3 needs around ``gym.make`` to act as trained, innermost first."""
     chain = [f"nocgym.rl.wrappers.Observed(observer={hp.observer!r})"] if hp.observer else []
     chain += ["nocgym.rl.wrappers.UnitActions"] if unit_actions else []
+    if (hp.action_repeat or 1) > 1:
+        chain += [f"nocgym.rl.wrappers.ActionRepeat(n={hp.action_repeat})"]
     return ", then ".join(chain) or None
 
 
@@ -562,12 +573,15 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
         "sb3_env_wrapper": _sb3_wrappers(hp, wrapped),
         "policy_kwargs": hp.policy_kwargs(),
         "frame_stack": hp.frame_stack,
+        "action_repeat": hp.action_repeat or 1,
         "observer": hp.observer,
         "reward_weights": hp.reward_weights,
         "hyperparams": hp.as_dict(),
         "budget": {
             "timesteps": hp.timesteps,
             "timesteps_done": state["timesteps_done"],
+            # the env's own steps: each of the policy's actions is held action_repeat of them
+            "control_steps": state["timesteps_done"] * (hp.action_repeat or 1),
             "max_minutes": hp.max_minutes,
             "wall_seconds": state["wall_seconds"],
             "stopped_by": state["stopped_by"],

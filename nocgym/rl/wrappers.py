@@ -103,6 +103,28 @@ class History(gym.Wrapper):
         return self.history.push(obs), reward, terminated, truncated, info
 
 
+class ActionRepeat(gym.Wrapper):
+    """Holds each action for ``n`` steps of the env: one step of this wrapper is ``n`` of
+    the env's (fewer where the episode ends), with their rewards summed and the last
+    observation and info. A policy that decides at a fraction of the control rate sees
+    consequences ``n`` times fewer decisions away."""
+
+    def __init__(self, env: gym.Env, n: int) -> None:
+        super().__init__(env)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"ActionRepeat needs n >= 1 steps, got {n!r}")
+        self.n = n
+
+    def step(self, action):
+        total = 0.0
+        for _ in range(self.n):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            total += float(reward)
+            if terminated or truncated:
+                break
+        return obs, total, terminated, truncated, info
+
+
 class MocapObserver:
     """What the Firefly's controllers estimate from late, noisy, lossy motion capture.
 

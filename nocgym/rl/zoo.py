@@ -38,6 +38,7 @@ ACTIVATION_FN = {"tanh": "nn.Tanh", "relu": "nn.ReLU", "elu": "nn.ELU"}
 WRAPPER = "nocgym.rl.wrappers.UnitActions"
 HISTORY = "nocgym.rl.wrappers.History"  # where frame_stack > 1, after UnitActions
 OBSERVED = "nocgym.rl.wrappers.Observed"  # where an observer is set, before UnitActions
+REPEAT = "nocgym.rl.wrappers.ActionRepeat"  # where action_repeat > 1, after UnitActions
 
 
 def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any]:
@@ -52,6 +53,8 @@ def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any
     wrappers: list[Any] = [WRAPPER]
     if hp.observer is not None:
         wrappers.insert(0, {OBSERVED: {"observer": hp.observer}})
+    if (hp.action_repeat or 1) > 1:
+        wrappers.append({REPEAT: {"n": hp.action_repeat}})
     if hp.frame_stack > 1:
         wrappers.append({HISTORY: {"n": hp.frame_stack}})
     return {
