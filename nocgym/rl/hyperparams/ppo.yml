@@ -196,17 +196,19 @@ nocgym/Hexrotor-GoTo-v0:
   clip_range: 0.2
   ent_coef: 0.0
 nocgym/Hexrotor-Hover-v0:
-  n_timesteps: 5000000
+  n_timesteps: 1000000
   n_envs: 128
   policy: MlpPolicy
   normalize:
     norm_obs: true
     norm_reward: true
-  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], activation_fn=nn.Tanh, log_std_init=-1.0)
   env_wrapper:
   - nocgym.rl.wrappers.Observed:
       observer: autopilot
   - nocgym.rl.wrappers.UnitActions
+  - nocgym.rl.wrappers.ActionRepeat:
+      n: 4
   env_kwargs:
     profile: nominal
     position_weight: 4.0
@@ -214,7 +216,7 @@ nocgym/Hexrotor-Hover-v0:
   batch_size: 1024
   n_epochs: 5
   learning_rate: 0.0003
-  gamma: 0.995
+  gamma: 0.98
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
