@@ -11,7 +11,8 @@
    overhead is what is measured. The rate under uniform actions is reported beside it.
    Target: >= 70 % on env-bound tasks, read on the quadrupeds (the costliest physics per
    step; the joint's step costs about what PPO's update spends on a sample). One
-   rollout and update run before the clock starts.
+   rollout and update run before the clock starts. Steps are control steps: where the
+   file holds each action for several (``action_repeat``), one decision counts that many.
    Reported beside it: the split into rollout and update time, SB3's lockstep PPO on
    the same workers, and the env as training steps it (the hexrotor hover's observer
    included, which the bare env does not run).
@@ -56,8 +57,10 @@ def _bare(env_id: str, seconds: float, queue, as_trained: bool, policy_noise: bo
     from nocgym.rl.train import _monitored
 
     hp = load_hyperparams("ppo", env_id)
+    repeat = 1
     if as_trained:  # with the observer and wrappers of the hyperparameter file
-        env = _monitored(env_id, "nominal", hp.frame_stack, hp.observer)
+        repeat = hp.action_repeat or 1  # each step is that many control steps
+        env = _monitored(env_id, "nominal", hp.frame_stack, hp.observer, None, repeat)
     else:
         env = gym.make(env_id)
     env.reset(seed=0)
@@ -74,7 +77,7 @@ def _bare(env_id: str, seconds: float, queue, as_trained: bool, policy_noise: bo
         n += 1
         if terminated or truncated:
             env.reset()
-    queue.put(n / (time.perf_counter() - start))
+    queue.put(n * repeat / (time.perf_counter() - start))
 
 
 def bare_rate(
@@ -119,11 +122,14 @@ def loop_rate(env_id: str, workers: int, rollouts: int, pipelined: bool = True) 
 
     torch.set_num_threads(1)
     hp = load_hyperparams("ppo", env_id)
-    parts = 2 if pipelined else 1
+    parts, repeat = (2 if pipelined else 1), hp.action_repeat or 1
     venv = VecNormalize(
-        vec_env(env_id, "nominal", hp.n_envs, workers, 0, hp.frame_stack, hp.observer, parts),
+        vec_env(
+            env_id, "nominal", hp.n_envs, workers, 0, hp.frame_stack, hp.observer, parts,
+            hp.reward_weights, repeat,
+        ),
         gamma=hp.algo_kwargs["gamma"],
-    )
+    )  # fmt: skip
     cls, extra = (PipelinedPPO, {"update_threads": workers}) if pipelined else (PPO, {})
     model = cls(
         "MlpPolicy",
@@ -154,9 +160,10 @@ def loop_rate(env_id: str, workers: int, rollouts: int, pipelined: bool = True) 
     model.learn(per * rollouts, reset_num_timesteps=False)
     wall = time.perf_counter() - start
     venv.close()
-    steps = per * rollouts
+    steps = per * rollouts * repeat  # control steps: each action is held `repeat` of them
     return {
         "steps": steps,
+        "action_repeat": repeat,
         "seconds": round(wall, 2),
         "steps_per_s": round(steps / wall, 1),
         "rollout_s": round(spent["rollout"], 2),
