@@ -515,9 +515,13 @@ class MPCPolicy:
         return sol
 
     def _apply_cost(self, plan: Plan) -> None:
-        key = tuple(np.round(plan.goal, 9)) + tuple(np.round(plan.goal_input, 9))
-        if key != self._goal_key:  # the weights change with the terminal cost only
-            if self.H_fixed is None:  # terminal cost: the LQR at the goal (Paper I)
+        # The weights change with the terminal cost only: the LQR at the goal (Paper I),
+        # or a fixed H, set once per episode.
+        key = ()
+        if self.H_fixed is None:
+            key = tuple(np.round(plan.goal, 9)) + tuple(np.round(plan.goal_input, 9))
+        if key != self._goal_key:
+            if self.H_fixed is None:
                 K, self._H = self.ocp.lqr(plan.goal, plan.goal_input, self.Q_lqr, self.R)
                 self._fallback_gain = K
             else:
