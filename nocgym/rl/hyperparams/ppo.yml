@@ -196,7 +196,7 @@ nocgym/Hexrotor-GoTo-v0:
   clip_range: 0.2
   ent_coef: 0.0
 nocgym/Hexrotor-Hover-v0:
-  n_timesteps: 1000000
+  n_timesteps: 1500000
   n_envs: 128
   policy: MlpPolicy
   normalize:
