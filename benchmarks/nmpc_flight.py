@@ -15,6 +15,7 @@ import os
 import platform
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -158,8 +159,10 @@ def load() -> dict[str, float]:
     return {"1min": one, "5min": five, "15min": fifteen, "cpus": os.cpu_count() or 0}
 
 
-def machine() -> dict[str, str]:
+def machine() -> dict[str, Any]:
     import casadi
+
+    from nocgym.controllers import _nmpc
 
     return {
         "python": platform.python_version(),
@@ -167,6 +170,7 @@ def machine() -> dict[str, str]:
         "nocgym": nocgym.__version__,
         "numpy": np.__version__,
         "casadi": casadi.__version__,
+        "nmpc_build": _nmpc.build,  # the solver's instruction sets: native or portable
     }
 
 

@@ -40,6 +40,7 @@ import gymnasium as gym
 import numpy as np
 
 import nocgym  # noqa: F401  (registers the envs)
+from benchmarks.nmpc_flight import machine
 from nocgym.controllers.mpc import MPCPolicy
 from nocgym.controllers.ocp import LINEARIZATIONS
 from nocgym.io import write_json_atomic
@@ -169,6 +170,7 @@ def main(quick: bool = False, peer: bool = True) -> bool:
             "iterations_per_update": 1,
             "problem": "the published trot cost, trotting in place in the env (nominal)",
         },
+        "machine": machine(),
         "load_average_before": [round(v, 2) for v in os.getloadavg()],
         "updates": rows,
     }

@@ -266,7 +266,7 @@ from nocgym.controllers import MPCPolicy
 from nocgym.controllers import _nmpc
 from nocgym.sim import _hardware
 out = {"nocgym": nocgym.__file__, "nmpc": _nmpc.__file__, "hardware": _hardware.__file__,
-       "heavy_at_import": heavy, "import_s": light}
+       "heavy_at_import": heavy, "import_s": light, "build": _nmpc.build}
 for env_id, kwargs in [("nocgym/Hexrotor-Hover-v0", {}), ("nocgym/HyQ-Stand-v0",
                                                              {"action_mode": "pd_ff"})]:
     env = gym.make(env_id, **kwargs)
@@ -286,6 +286,9 @@ print(json.dumps(out))
     for key in ("nocgym", "nmpc", "hardware"):
         assert result[key].startswith(site) and not result[key].startswith(str(ROOT)), result
     assert result["heavy_at_import"] == []
+    if platform.machine() == "x86_64":  # the module says what it was compiled for
+        assert not {"avx", "avx2", "fma"} & set(result["build"]["instruction_sets"]), result
+    assert result["build"]["openmp"] is True and result["build"]["eigen"].startswith("3."), result
     for env_id in ("nocgym/Hexrotor-Hover-v0", "nocgym/HyQ-Stand-v0"):
         r = result[env_id]
         assert r["shape_ok"] and r["finite"] and not r["over"], (env_id, r)

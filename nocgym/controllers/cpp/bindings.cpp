@@ -15,6 +15,38 @@ using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowM
 
 namespace {
 
+// How this module was compiled: the instruction sets the compiler could use (a portable
+// build has none beyond x86-64's SSE2; NOCGYM_NATIVE=1 this machine's), so that
+// benchmark figures can say which build they timed.
+py::dict build_info() {
+  py::list isa;
+#ifdef __SSE4_2__
+  isa.append("sse4.2");
+#endif
+#ifdef __AVX__
+  isa.append("avx");
+#endif
+#ifdef __AVX2__
+  isa.append("avx2");
+#endif
+#ifdef __FMA__
+  isa.append("fma");
+#endif
+#ifdef __AVX512F__
+  isa.append("avx512f");
+#endif
+  py::dict d;
+  d["instruction_sets"] = isa;
+#ifdef _OPENMP
+  d["openmp"] = true;
+#else
+  d["openmp"] = false;
+#endif
+  d["eigen"] = std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
+               "." + std::to_string(EIGEN_MINOR_VERSION);
+  return d;
+}
+
 Integrator parse_integrator(const std::string& s) {
   if (s == "euler") return Integrator::Euler;
   if (s == "rk4") return Integrator::RK4;
@@ -346,6 +378,7 @@ py::dict info_dict(const SolveInfo& i) {
 
 PYBIND11_MODULE(_nmpc, m) {
   m.doc() = "Compiled core of nocgym's optimal control solvers (see nocgym.controllers.ocp).";
+  m.attr("build") = build_info();
 
   py::class_<ModelBase, std::shared_ptr<ModelBase>>(m, "Model")
       .def_property_readonly("nx", &ModelBase::nx)
