@@ -22,7 +22,9 @@ enum class Integrator { Euler, RK4, SymplecticEuler, Discrete };
 
 // Seconds per phase. With threads > 1 the backward sweep overlaps the sensitivities: then
 // `backward` is the time the sweeping thread spent sweeping and `sensitivities` the rest of
-// the joint pass, so that the two still add up to its wall time.
+// the joint pass, so that the two still add up to its wall time; and iLQR's first
+// rollout has the other threads linearize the nodes it has passed, which counts in
+// `rollout`.
 struct Timing {
   double rollout = 0, sensitivities = 0, backward = 0, line_search = 0, feedback = 0;
 };
@@ -329,7 +331,47 @@ class Solver {
   // A diverged rollout is not kept: its inf states would turn every later rollout's
   // K (x - xs) into NaN and fail all solves after it.
   double rollout(const X& x0) {
-    const double c = closed_loop(x0, xs, us, K, nullptr, 0.0, xs_try, us_try);
+    return keep(closed_loop(x0, xs, us, K, nullptr, 0.0, xs_try, us_try));
+  }
+
+  // The same, with the linearization behind it. The rollout is sequential, the
+  // linearization is not: on more than one thread, the other threads linearize each
+  // node about the new trajectory as soon as the rollout has passed it, instead of
+  // waiting for its end; the nodes [0, linearized) are done when it returns a finite cost.
+  double rollout_linearizing(const X& x0, int& linearized) {
+    linearized = 0;
+#ifdef _OPENMP
+    if (threads > 1) {
+      while ((int)data.size() < threads) data.push_back(model->create_data());
+      std::atomic<int> rolled{0};  // nodes whose state and input the rollout has written
+      std::atomic<int> next{0};    // the next node to linearize
+      std::atomic<bool> over{false};
+      double c = 0;
+#pragma omp parallel num_threads(threads)
+      {
+        const int t = omp_get_thread_num();
+        if (t == 0) {
+          c = closed_loop(x0, xs, us, K, nullptr, 0.0, xs_try, us_try, &rolled);
+          over.store(true, std::memory_order_release);
+        } else {
+          X xn(nx);
+          while (!over.load(std::memory_order_acquire)) {
+            int k = next.load(std::memory_order_relaxed);
+            if (k >= rolled.load(std::memory_order_acquire)) continue;  // ahead: wait
+            if (next.compare_exchange_weak(k, k + 1, std::memory_order_relaxed))
+              linearize_node(*data[t], k, false, xs_try, us_try, xn);
+          }
+        }
+      }
+      linearized = std::isfinite(c) ? std::min(next.load(), N) : 0;
+      return keep(c);
+    }
+#endif
+    return rollout(x0);
+  }
+
+  // A finite rollout's trajectory (xs_try, us_try) becomes the solver's.
+  double keep(double c) {
     if (std::isfinite(c)) {
       std::swap(xs, xs_try);
       std::swap(us, us_try);
@@ -343,7 +385,8 @@ class Solver {
     info = SolveInfo();
     soft_gain = soft_initial;
     auto t0 = now();
-    double J = rollout(x0);
+    int linearized = 0;  // nodes the rollout's helper threads linearized
+    double J = rollout_linearizing(x0, linearized);
     info.time.rollout += since(t0);
     info.initial_cost = J;
     info.cost_history.push_back(J);
@@ -353,7 +396,8 @@ class Solver {
     }
     for (int it = 0; it < max_iterations; ++it) {
       info.iterations = it + 1;
-      if (!linearize_and_sweep(false)) return fail("the backward sweep failed (cost not convex)");
+      if (!linearize_and_sweep(false, it == 0 ? linearized : 0))
+        return fail("the backward sweep failed (cost not convex)");
       info.feedforward_increment = max_abs(l_new);
       if (info.feedforward_increment < tolerance) {
         // Converged: the step would not change the plan; keep the new gains and skip
@@ -702,15 +746,18 @@ class Solver {
   }
 
   // Rollout of u = us[k] + alpha l[k] + K[k] (x - xs[k]) from x0 into (xt, ut).
+  // ``rolled`` (if given) is told each node k whose xt[k] and ut[k] are written: k + 1.
   double closed_loop(const X& x0, const std::vector<X>& xn, const std::vector<U>& un,
                      const std::vector<MatK>& Kp, const std::vector<U>* lp, double alpha,
-                     std::vector<X>& xt, std::vector<U>& ut) {
+                     std::vector<X>& xt, std::vector<U>& ut,
+                     std::atomic<int>* rolled = nullptr) {
     xt[0] = x0;
     double c = 0;
     for (int k = 0; k < N; ++k) {
       U u = un[k] + Kp[k] * (xt[k] - xn[k]);
       if (lp) u += alpha * (*lp)[k];
       ut[k] = clamp(u);
+      if (rolled) rolled->store(k + 1, std::memory_order_release);
       step(*data[0], xt[k], ut[k], xt[k + 1], nullptr, nullptr);
       if (!xt[k + 1].allFinite()) return std::numeric_limits<double>::infinity();
       c += stage_cost(k, xt[k], ut[k]);
@@ -721,12 +768,17 @@ class Solver {
   // Linear model xs[k+1] + dx[k+1] = f(xs[k], us[k]) + A dx + B du (with defects for GNMS)
   // and the quadratic cost model along (xs, us).
   void linearize_node(ModelData& md, int k, bool defects, X& xn) {
-    step(md, xs[k], us[k], xn, &A[k], &B[k]);
+    linearize_node(md, k, defects, xs, us, xn);
+  }
+  // The same about the trajectory (xt, ut): the rollout's, while it is being written.
+  void linearize_node(ModelData& md, int k, bool defects, const std::vector<X>& xt,
+                      const std::vector<U>& ut, X& xn) {
+    step(md, xt[k], ut[k], xn, &A[k], &B[k]);
     if (defects)
-      d[k] = xn - xs[k + 1];
+      d[k] = xn - xt[k + 1];
     else
       d[k].setZero();
-    quadratize(k, xs[k], &us[k]);
+    quadratize(k, xt[k], &ut[k]);
   }
 
   // The linearization and the backward sweep on it, with their times. On one thread, one
@@ -734,8 +786,9 @@ class Solver {
   // threads take the nodes from the last one down, and thread 0 sweeps each node as soon
   // as it is in, taking a node to linearize whenever the next one is not. Every node's
   // numbers are computed as in the serial passes, so that the result does not depend on
-  // the schedule. False if the sweep failed.
-  bool linearize_and_sweep(bool defects) {
+  // the schedule. The nodes [0, first) are linearized already (by the rollout's helpers).
+  // False if the sweep failed.
+  bool linearize_and_sweep(bool defects, int first = 0) {
     while ((int)data.size() < threads) data.push_back(model->create_data());
     auto t0 = now();
     quadratize(N, xs[N], nullptr);
@@ -744,7 +797,7 @@ class Solver {
 #ifdef _OPENMP
     if (threads > 1) {
       std::unique_ptr<std::atomic<bool>[]> ready(new std::atomic<bool>[N]);
-      for (int k = 0; k < N; ++k) ready[k].store(false, std::memory_order_relaxed);
+      for (int k = 0; k < N; ++k) ready[k].store(k < first, std::memory_order_relaxed);
       std::atomic<int> next{N - 1};
       std::atomic<bool> stop{false};
       double swept = 0;
@@ -754,7 +807,7 @@ class Solver {
         X xn(nx);
         auto take = [&]() {
           const int k = next.fetch_sub(1, std::memory_order_relaxed);
-          if (k < 0) return false;
+          if (k < first) return false;
           linearize_node(*data[t], k, defects, xn);
           ready[k].store(true, std::memory_order_release);
           return true;
@@ -785,7 +838,7 @@ class Solver {
     }
 #endif
     X xn(nx);
-    for (int k = 0; k < N; ++k) linearize_node(*data[0], k, defects, xn);
+    for (int k = first; k < N; ++k) linearize_node(*data[0], k, defects, xn);
     info.time.sensitivities += since(t0);
     t0 = now();
     for (int k = N - 1; k >= 0 && ok; --k) ok = sweep.at(k);
