@@ -59,7 +59,7 @@ def _bare(env_id: str, seconds: float, queue, as_trained: bool, policy_noise: bo
     hp = load_hyperparams("ppo", env_id)
     repeat = 1
     if as_trained:  # with the observer and wrappers of the hyperparameter file
-        repeat = hp.action_repeat or 1  # each step is that many control steps
+        repeat = hp.repeat  # each step is that many control steps
         env = _monitored(env_id, "nominal", hp.frame_stack, hp.observer, None, repeat)
     else:
         env = gym.make(env_id)
@@ -122,7 +122,7 @@ def loop_rate(env_id: str, workers: int, rollouts: int, pipelined: bool = True) 
 
     torch.set_num_threads(1)
     hp = load_hyperparams("ppo", env_id)
-    parts, repeat = (2 if pipelined else 1), hp.action_repeat or 1
+    parts, repeat = (2 if pipelined else 1), hp.repeat
     venv = VecNormalize(
         vec_env(
             env_id, "nominal", hp.n_envs, workers, 0, hp.frame_stack, hp.observer, parts,

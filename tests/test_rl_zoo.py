@@ -47,7 +47,7 @@ def test_every_env_id_has_an_entry_with_only_keys_rl_zoo3_or_sb3_reads(algo):
         assert set(kwargs) <= policy_keys
         hp = load_hyperparams(algo, env_id)  # the training reward's weights go to gym.make
         assert entry["env_kwargs"] == {"profile": "nominal", **(hp.reward_weights or {})}
-        observer, repeat = hp.observer, hp.action_repeat or 1
+        observer, repeat = hp.observer, hp.repeat
         if observer is None and repeat == 1:
             assert entry["env_wrapper"] == "nocgym.rl.wrappers.UnitActions"
         else:  # the observer's estimate first, then the held actions, as nocgym train wraps

@@ -101,6 +101,15 @@ class Hyperparams:
     action_repeat: int | None = None
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def repeat(self) -> int:
+        """Control steps per decision: ``action_repeat``, 1 when unset.
+
+        The stored key stays ``None`` when unset, so that it is left out of the identity
+        of the runs trained before it existed.
+        """
+        return self.action_repeat or 1
+
     def policy_kwargs(self) -> dict[str, Any]:
         """The policy network in plain JSON form (the activation by name).
 

@@ -392,7 +392,7 @@ def train(
     pipelined = {"update_threads": min(workers, cores())} if algo == "ppo" else {}
     gamma = hp.algo_kwargs.get("gamma", 0.99)
     parts = 2 if algo == "ppo" else 1
-    repeat = hp.action_repeat or 1
+    repeat = hp.repeat
     base = vec_env(
         env_id, profile, hp.n_envs, workers, seed, hp.frame_stack, hp.observer, parts,
         hp.reward_weights, repeat,
@@ -527,7 +527,7 @@ def _sb3_wrappers(hp: Hyperparams, unit_actions: bool) -> str | None:
     """The wrappers plain SB3 needs around ``gym.make`` to act as trained, innermost first."""
     chain = [f"nocgym.rl.wrappers.Observed(observer={hp.observer!r})"] if hp.observer else []
     chain += ["nocgym.rl.wrappers.UnitActions"] if unit_actions else []
-    if (hp.action_repeat or 1) > 1:
+    if hp.repeat > 1:
         chain += [f"nocgym.rl.wrappers.ActionRepeat(n={hp.action_repeat})"]
     return ", then ".join(chain) or None
 
@@ -573,7 +573,7 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
         "sb3_env_wrapper": _sb3_wrappers(hp, wrapped),
         "policy_kwargs": hp.policy_kwargs(),
         "frame_stack": hp.frame_stack,
-        "action_repeat": hp.action_repeat or 1,
+        "action_repeat": hp.repeat,
         "observer": hp.observer,
         "reward_weights": hp.reward_weights,
         "hyperparams": hp.as_dict(),
@@ -581,7 +581,7 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
             "timesteps": hp.timesteps,
             "timesteps_done": state["timesteps_done"],
             # the env's own steps: each of the policy's actions is held action_repeat of them
-            "control_steps": state["timesteps_done"] * (hp.action_repeat or 1),
+            "control_steps": state["timesteps_done"] * hp.repeat,
             "max_minutes": hp.max_minutes,
             "wall_seconds": state["wall_seconds"],
             "stopped_by": state["stopped_by"],

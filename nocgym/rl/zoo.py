@@ -53,7 +53,7 @@ def zoo_entry(algo: str, env_id: str, profile: str = "nominal") -> dict[str, Any
     wrappers: list[Any] = [WRAPPER]
     if hp.observer is not None:
         wrappers.insert(0, {OBSERVED: {"observer": hp.observer}})
-    if (hp.action_repeat or 1) > 1:
+    if hp.repeat > 1:
         wrappers.append({REPEAT: {"n": hp.action_repeat}})
     if hp.frame_stack > 1:
         wrappers.append({HISTORY: {"n": hp.frame_stack}})
