@@ -21,6 +21,7 @@ import numpy as np
 import nocgym
 from nocgym.envs.joint import JointEnv, build_mjcf
 from nocgym.io import write_json_atomic
+from nocgym.machine import cpu_model
 
 RESULTS = Path(__file__).parent / "results" / "env_step.json"
 
@@ -100,7 +101,7 @@ def main(quick: bool = False) -> bool:
             "passed": passed,
             "machine": {
                 "python": platform.python_version(),
-                "cpu": platform.processor(),
+                "cpu": cpu_model(),
                 "mujoco": mujoco.__version__,
                 "nocgym": nocgym.__version__,
             },

@@ -24,6 +24,7 @@ import nocgym
 from nocgym.controllers.mpc import MPCPolicy
 from nocgym.controllers.mpc.adapter import Plan
 from nocgym.controllers.ocp import OptimalControlProblem, Solution
+from nocgym.machine import cpu_model
 
 ENV_ID = "nocgym/Hexrotor-Window-v0"
 NODE_DT = 0.01  # s, the published window cost's node step
@@ -166,7 +167,7 @@ def machine() -> dict[str, Any]:
 
     return {
         "python": platform.python_version(),
-        "cpu": _cpu_model(),
+        "cpu": cpu_model(),
         "nocgym": nocgym.__version__,
         "numpy": np.__version__,
         "casadi": casadi.__version__,
@@ -174,15 +175,6 @@ def machine() -> dict[str, Any]:
     }
 
 
-def _cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 def pct(values, q: float) -> float:

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
@@ -37,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from nocgym.io import write_json_atomic
+from nocgym.machine import cpu_model
 
 RESULTS = Path(__file__).parent / "results" / "rl_throughput.json"
 LOOP_TARGET, RAY_TARGET = 0.70, 1.7
@@ -264,7 +264,7 @@ def main(
     result = {
         **previous,
         "machine": {
-            "cpu": platform.processor() or platform.machine(),
+            "cpu": cpu_model(),
             "cores": len(os.sched_getaffinity(0)),
         },
         "targets": {"loop_ratio": LOOP_TARGET, "ray_speedup": RAY_TARGET},

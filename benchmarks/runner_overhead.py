@@ -26,6 +26,7 @@ import numpy as np
 import nocgym
 from nocgym.bench import PolicySpec, run_episode
 from nocgym.io import write_json_atomic
+from nocgym.machine import cpu_model
 
 RESULTS = Path(__file__).parent / "results" / "runner_overhead.json"
 TARGET = 1.05
@@ -131,7 +132,7 @@ def main(quick: bool = False) -> bool:
             "load_average_1_5_15": list(load),
             "machine": {
                 "python": platform.python_version(),
-                "cpu": platform.processor(),
+                "cpu": cpu_model(),
                 "cores": os.cpu_count(),
                 "nocgym": nocgym.__version__,
             },

@@ -19,6 +19,7 @@ import nocgym
 from nocgym.bench import parse_suite
 from nocgym.bench.runner import _ray
 from nocgym.io import write_json_atomic
+from nocgym.machine import cpu_model
 
 RESULTS = Path(__file__).parent / "results" / "runner_ray_scaling.json"
 TARGET = 1.7
@@ -82,7 +83,7 @@ def main(quick: bool = False) -> bool:
             "load_average_after_1_5_15": list(os.getloadavg()),
             "machine": {
                 "python": platform.python_version(),
-                "cpu": platform.processor(),
+                "cpu": cpu_model(),
                 "cores": os.cpu_count(),
                 "nocgym": nocgym.__version__,
             },

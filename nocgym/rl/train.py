@@ -37,7 +37,6 @@ import contextlib
 import importlib.util
 import json
 import os
-import platform
 import shutil
 import signal
 import time
@@ -50,6 +49,7 @@ import gymnasium as gym
 import numpy as np
 
 from nocgym.io import write_json_atomic
+from nocgym.machine import cpu_model
 from nocgym.rl.artifact import save_artifact, sidecar_of, vecnormalize_of
 from nocgym.rl.hyperparams import Hyperparams, learning_rate, load_hyperparams
 
@@ -590,7 +590,7 @@ def _write_outputs(run, hp, state, model, venv, eval_env, paths, sb3, torch, noc
             "cores": sittings[-1]["cores"],
             "workers": sittings[-1]["workers"],
             "loadavg": sittings[-1]["loadavg_end"],
-            "cpu": platform.processor() or platform.machine(),
+            "cpu": cpu_model(),
         },
         "final_eval": {
             "timesteps": ev["timesteps"][-1] if ev["timesteps"] else None,
