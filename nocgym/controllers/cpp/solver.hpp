@@ -342,7 +342,7 @@ class Solver {
     linearized = 0;
 #ifdef _OPENMP
     if (threads > 1) {
-      while ((int)data.size() < threads) data.push_back(model->create_data());
+      ensure_data();
       std::atomic<int> rolled{0};  // nodes whose state and input the rollout has written
       std::atomic<int> next{0};    // the next node to linearize
       std::atomic<bool> over{false};
@@ -368,6 +368,11 @@ class Solver {
     }
 #endif
     return rollout(x0);
+  }
+
+  // One model data per thread that evaluates the model.
+  void ensure_data() {
+    while ((int)data.size() < threads) data.push_back(model->create_data());
   }
 
   // A finite rollout's trajectory (xs_try, us_try) becomes the solver's.
@@ -789,7 +794,7 @@ class Solver {
   // the schedule. The nodes [0, first) are linearized already (by the rollout's helpers).
   // False if the sweep failed.
   bool linearize_and_sweep(bool defects, int first = 0) {
-    while ((int)data.size() < threads) data.push_back(model->create_data());
+    ensure_data();
     auto t0 = now();
     quadratize(N, xs[N], nullptr);
     Sweep sweep(*this, defects);
