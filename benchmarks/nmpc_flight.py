@@ -175,7 +175,5 @@ def machine() -> dict[str, Any]:
     }
 
 
-
-
 def pct(values, q: float) -> float:
     return float(np.percentile(np.asarray(values, dtype=float), q))
